@@ -1,0 +1,100 @@
+"""A graph evaluated at one context: one log-potential table per factor.
+
+All backends search over these tables (numpy), so the factor networks run once per
+context. Each table is kept in *broadcast form*: an ``n``-dimensional array (``n`` = number
+of variables, axes in declaration order) with size 1 on the axes outside its scope.
+
+Particle contexts are mixed **per factor**:
+``φ̄_f(x) = log Σ_p w_p exp(φ_f(x, c_p))``. Each factor sees the context through its own
+marginal over the particles, the graph's structure is kept, and every backend answers
+for the same mixed graph.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgm.context import Context, as_context
+from pgm.errors import SpecError
+from pgm.graph import FactorGraph
+
+__all__ = ["LogTables", "check_context", "evaluate", "mix_particles"]
+
+
+@dataclass(frozen=True, eq=False)
+class LogTables:
+    """Log-potential tables of every factor at one context.
+
+    | field  | shape                         | meaning                                  |
+    |--------|-------------------------------|------------------------------------------|
+    | sizes  | (n,)                          | domain size of each variable             |
+    | axes   | per factor: sorted var indices| the axes a table spans                   |
+    | tables | per factor: n-dim broadcast   | log-potentials (nats), size 1 off-scope  |
+    """
+
+    sizes: tuple[int, ...]
+    axes: tuple[tuple[int, ...], ...]
+    tables: tuple[np.ndarray, ...]
+
+    def score(self, indices: np.ndarray) -> np.ndarray:
+        """Total log-potential of ``N`` assignments (value indices ``(N, n)``) → ``(N,)``.
+
+        Factors are summed in declaration order, so every backend reports bitwise-equal
+        totals for the same assignment.
+        """
+        idx = np.asarray(indices, dtype=np.intp)
+        total = np.zeros(idx.shape[0])
+        n = len(self.sizes)
+        for axes, table in zip(self.axes, self.tables):
+            key = tuple(idx[:, i] if i in axes else 0 for i in range(n))
+            total = total + table[key]
+        return total
+
+
+def mix_particles(tables: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``log Σ_p w_p exp(t_p)`` over the first axis of ``tables`` ``(P, ...)``."""
+    if tables.shape[0] == 1:
+        return np.asarray(tables[0], dtype=np.float64)
+    logw = np.log(np.maximum(weights, 1e-300)).reshape(-1, *([1] * (tables.ndim - 1)))
+    z = tables + logw
+    m = z.max(axis=0)
+    return m + np.log(np.exp(z - m).sum(axis=0))
+
+
+def evaluate(graph: FactorGraph, context: Context | Mapping[str, float] | None) -> LogTables:
+    """Evaluate every factor of ``graph`` at ``context`` (networks run once, batched)."""
+    ctx = check_context(graph, context)
+    n = len(graph.variables)
+    axes_all: list[tuple[int, ...]] = []
+    tables: list[np.ndarray] = []
+    for f in graph.factors:
+        scope_axes = graph.scope_axes(f)
+        mixed = mix_particles(f.table(ctx.matrix(f.context)), ctx.weights)
+        order = tuple(sorted(range(len(scope_axes)), key=scope_axes.__getitem__))
+        sorted_axes = tuple(scope_axes[i] for i in order)
+        shape = [1] * n
+        for a in sorted_axes:
+            shape[a] = graph.sizes[a]
+        axes_all.append(sorted_axes)
+        tables.append(np.ascontiguousarray(np.transpose(mixed, order)).reshape(shape))
+    return LogTables(sizes=graph.sizes, axes=tuple(axes_all), tables=tuple(tables))
+
+
+def check_context(graph: FactorGraph, context: Context | Mapping[str, float] | None) -> Context:
+    """The context as a :class:`Context`, checked against the graph's declared inputs."""
+    ctx = as_context(context)
+    unknown = sorted(set(ctx.values) - set(graph.contexts))
+    if unknown:
+        raise SpecError(
+            f"context {unknown[0]!r} is not declared by the graph "
+            f"(declared contexts: {list(graph.contexts)})"
+        )
+    missing = [c for c in graph.contexts if c not in ctx.values]
+    needed = {c for f in graph.factors for c in f.context}
+    missing = [c for c in missing if c in needed]
+    if missing:
+        raise SpecError(f"context: no value given for {missing}")
+    return ctx
