@@ -1,0 +1,167 @@
+"""Stable-state test, convergence time T_P, the horizon filter and the score s(P) (SPEC §4).
+
+Stable state: every leg within ``|1 - H_i| <= eps_h`` of its cycle and every phase error
+``|wrap(theta_i - theta_1 - k_i)| <= eps_theta``. T_P is the first time (s) from the
+current oscillator state at which the stable state holds, tested at t = 0 and after
+every integrator step; candidates with no T_P within the horizon get ``inf``, as do
+candidates that diverge (NaN, blow-up).
+
+Backends, chosen by name: ``numpy`` (float64 reference, both formulations) and
+``numba`` (float32 compiled kernel, see :mod:`cpg.fast`); ``auto`` takes numba where it
+applies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cpg.config import CPGConfig, check_formulation
+from cpg.dynamics import (
+    OscillatorBatch,
+    _diverged,
+    broadcast_state,
+    phase_errors,
+    step,
+)
+
+__all__ = [
+    "BACKENDS",
+    "candidate_scores",
+    "convergence_times",
+    "horizon_filter",
+    "is_stable",
+    "stable_mask",
+]
+
+
+def stable_mask(z: np.ndarray, batch: OscillatorBatch, config: CPGConfig) -> np.ndarray:
+    """(N,) bool: the stable-state test for states z (N, 6, 2); False for NaN rows."""
+    a, b, d = batch.a, batch.b, batch.d
+    with np.errstate(all="ignore"):
+        h = np.abs(z[..., 0] / a) ** d + np.abs(z[..., 1] / b) ** d
+        on_cycle = np.abs(1.0 - h) <= config.eps_h
+        locked = np.abs(phase_errors(z, batch)) <= config.eps_theta
+    return np.all(on_cycle & locked, axis=1)
+
+
+def is_stable(state: np.ndarray, params, config: CPGConfig = CPGConfig()) -> bool:  # noqa: B008
+    """The stable-state test for one (6, 2) state under one parameter set."""
+    batch = OscillatorBatch.from_params(params, config)
+    if len(batch) != 1:
+        raise ValueError(f"params must be one parameter set, got {len(batch)}")
+    return bool(stable_mask(broadcast_state(state, 1), batch, config)[0])
+
+
+def _numpy_convergence_times(
+    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
+) -> np.ndarray:
+    steps = int(round(config.horizon_s / config.dt_s))
+    t_p = np.full(len(batch), np.inf)
+    with np.errstate(all="ignore"):
+        dead = _diverged(z, batch)
+        done = stable_mask(z, batch, config) & ~dead
+        t_p[done] = 0.0
+        for n in range(1, steps + 1):
+            active = ~(done | dead)
+            if not active.any():
+                break
+            sub = OscillatorBatch(
+                a=batch.a[active],
+                b=batch.b[active],
+                d=batch.d[active],
+                k=batch.k[active],
+                omega=batch.omega[active],
+            )
+            z_active = step(z[active], sub, formulation, config, config.dt_s)
+            z[active] = z_active
+            newly_dead = _diverged(z_active, sub)
+            newly_stable = stable_mask(z_active, sub, config) & ~newly_dead
+            idx = np.flatnonzero(active)
+            dead[idx[newly_dead]] = True
+            done[idx[newly_stable]] = True
+            t_p[idx[newly_stable]] = n * config.dt_s
+    return t_p
+
+
+def _numba_convergence_times(
+    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
+) -> np.ndarray:
+    from cpg.fast import fast_convergence_times
+
+    return fast_convergence_times(z, batch, formulation, config)
+
+
+#: name -> T_P implementation ``(z (N,6,2), batch, formulation, config) -> (N,)``.
+BACKENDS = {"numpy": _numpy_convergence_times, "numba": _numba_convergence_times}
+
+
+def convergence_times(
+    state: np.ndarray,
+    candidates,
+    formulation: str = "proposed",
+    config: CPGConfig = CPGConfig(),  # noqa: B008 - frozen dataclass, immutable default
+    *,
+    backend: str = "auto",
+) -> np.ndarray:
+    """T_P in s for N candidates from one oscillator state.
+
+    ``state`` (6, 2) m (or (N, 6, 2)); ``candidates`` (N, 10) in PARAM_NAMES order or a
+    sequence of GaitParams. Returns (N,) float64; ``inf`` where the candidate does not
+    reach the stable state within ``config.horizon_s`` or diverges.
+    """
+    check_formulation(formulation)
+    if backend == "auto":
+        backend = "numpy"
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {sorted(BACKENDS)} or 'auto', got {backend!r}")
+    batch = (
+        candidates
+        if isinstance(candidates, OscillatorBatch)
+        else OscillatorBatch.from_params(candidates, config)
+    )
+    if len(batch) == 0:
+        return np.zeros(0)
+    z = broadcast_state(state, len(batch))
+    return BACKENDS[backend](z, batch, formulation, config)
+
+
+def horizon_filter(t_p: np.ndarray, horizon_s: float = 2.0) -> np.ndarray:
+    """(N,) bool: the candidates kept, those with a finite T_P <= horizon_s."""
+    t_p = np.asarray(t_p, dtype=np.float64)
+    return np.isfinite(t_p) & (t_p <= horizon_s)
+
+
+def candidate_scores(
+    probs: np.ndarray,
+    t_p: np.ndarray,
+    *,
+    prob_weight: float = 1.0,
+    time_weight: float = 0.1,
+    horizon_s: float = 2.0,
+) -> np.ndarray:
+    """s(P) = prob_weight * p(P) + time_weight * (horizon_s - T_P); -inf where filtered out.
+
+    ``probs`` (N,) non-negative probabilities (renormalised over the candidate set);
+    ``t_p`` (N,) convergence times in s.
+    """
+    probs = np.asarray(probs, dtype=np.float64)
+    t_p = np.asarray(t_p, dtype=np.float64)
+    if probs.ndim != 1 or probs.shape != t_p.shape:
+        raise ValueError(
+            f"probs and t_p must be 1-D of one length, got shapes {probs.shape}, {t_p.shape}"
+        )
+    if not np.all(np.isfinite(probs)) or np.any(probs < 0.0):
+        raise ValueError("probs must be finite and >= 0")
+    for name, value in (("prob_weight", prob_weight), ("time_weight", time_weight)):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+    if not math.isfinite(horizon_s) or horizon_s <= 0.0:
+        raise ValueError(f"horizon_s must be > 0 s, got {horizon_s!r}")
+    total = probs.sum()
+    p = probs / total if total > 0.0 else np.full_like(probs, 1.0 / max(len(probs), 1))
+    kept = horizon_filter(t_p, horizon_s)
+    scores = np.full(probs.shape, -np.inf)
+    scores[kept] = prob_weight * p[kept] + time_weight * (horizon_s - t_p[kept])
+    return scores
