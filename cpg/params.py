@@ -191,6 +191,16 @@ class GaitParams:
         return mirror(self)
 
 
+def _snap_to_sixths(angle: float) -> float:
+    # Offsets on the default grid (multiples of pi/3) stay exactly on it after the
+    # subtraction, so a mirrored domain value is a domain value (and mirror an exact
+    # involution there); elsewhere the rounding error is below 1e-15 rad anyway.
+    nearest = round(angle / (math.pi / 3.0))
+    if abs(angle - nearest * math.pi / 3.0) < 1e-9:
+        return _THIRDS[nearest % 6]
+    return angle
+
+
 def mirror(params: GaitParams) -> GaitParams:
     """Left/right mirror of a parameter set (SPEC §3); an involution.
 
@@ -198,7 +208,7 @@ def mirror(params: GaitParams) -> GaitParams:
     phase of leg 7-i, re-referenced to the new leg 1: ``k'_i = k_{7-i} - k_6``.
     """
     k = params.offsets
-    mirrored_k = [wrap_offset(k[6 - i] - k[5]) for i in range(6)]
+    mirrored_k = [_snap_to_sixths(wrap_offset(k[5 - i] - k[5])) for i in range(6)]
     return GaitParams(
         params.d,
         *mirrored_k[1:],
