@@ -5,13 +5,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Union
 
 from pgm.errors import SpecError
 
 __all__ = ["Value", "Variable"]
 
-Value = Union[int, float, str]
+Value = int | float | str
 """A value a variable can take: a number or a string (kept as given, in order)."""
 
 

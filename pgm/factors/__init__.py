@@ -14,11 +14,10 @@ the domain sizes of its scope, which checks a table's shape and builds a network
 
 from __future__ import annotations
 
-from typing import Union
 
 from pgm.factors.neural import FactorNetwork, NeuralFactor
 from pgm.factors.tabular import TabularFactor
 
 __all__ = ["Factor", "FactorNetwork", "NeuralFactor", "TabularFactor"]
 
-Factor = Union[NeuralFactor, TabularFactor]
+Factor = NeuralFactor | TabularFactor

@@ -1,0 +1,347 @@
+"""``gaitgraph infer``, ``gaitgraph compare-backends`` and ``gaitgraph plot graph`` (SPEC §8)."""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from gaitgraph.errors import UserError
+from gaitgraph.output import emit_json, json_option
+
+__all__ = ["compare_backends", "infer", "plot_graph"]
+
+PRESETS = ("fig5", "kent2021")
+
+# Ranges (lo, hi) the random contexts of compare-backends are drawn from. The presets'
+# inputs: E = average obstacle height in m, B = desired curvature in 1/m. Other graphs'
+# inputs default to [0, 1] unless --context-range says otherwise.
+_PRESET_CONTEXT_RANGES = {"E": (0.0, 0.1), "B": (-1.0, 1.0)}
+
+_graph_option = click.option(
+    "--graph",
+    "graph_name",
+    required=True,
+    metavar="SPEC|fig5|kent2021",
+    help="A preset name or a spec file (.json/.toml).",
+)
+_weights_option = click.option(
+    "--weights",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="safetensors weights (default: beside the spec, or the shipped preset weights).",
+)
+_option_option = click.option(
+    "--option",
+    "options",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Backend option, e.g. width=64 (beam) or num_samples=4000 (sample, pyro).",
+)
+
+
+def _models_dir() -> Path | None:
+    """training/data/models without importing the training package."""
+    spec = importlib.util.find_spec("training")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(next(iter(spec.submodule_search_locations))) / "data" / "models"
+
+
+def load_cli_graph(name: str, weights: str | None, *, need_weights: bool = True):
+    """The graph named on the command line; says on stderr when presets are untrained."""
+    import pgm
+
+    if name in PRESETS:
+        models = _models_dir()
+        spec_file = models / f"{name}.json" if models else None
+        if weights is None and spec_file is not None and spec_file.is_file():
+            return pgm.load_graph(spec_file)
+        from cpg import DEFAULT_DOMAINS
+
+        build = pgm.fig5_graph if name == "fig5" else pgm.kent2021_graph
+        graph = build({k: list(v) for k, v in DEFAULT_DOMAINS.items()}, seed=0)
+        if weights is not None:
+            pgm.load_weights(graph, weights)
+        elif need_weights:
+            click.echo(
+                f"gaitgraph: note: no trained weights for '{name}' "
+                f"(training/data/models/{name}.safetensors not found); "
+                "using untrained networks initialised from seed 0",
+                err=True,
+            )
+        return graph
+    path = Path(name)
+    if not path.exists():
+        raise UserError(
+            f"--graph: {name!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file"
+        )
+    return pgm.load_graph(path, weights, require_weights=need_weights)
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise UserError(f"{what}: {text!r} is not a number") from None
+
+
+def _parse_contexts(items: tuple[str, ...], particle_weights: str | None):
+    import pgm
+
+    values: dict[str, list[float]] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise UserError(f"--context: expected NAME=VALUE[,VALUE...], got {item!r}")
+        values[name] = [_number(t, f"--context {name}") for t in text.split(",")]
+    weights = None
+    if particle_weights is not None:
+        weights = [_number(t, "--particle-weights") for t in particle_weights.split(",")]
+    return pgm.Context.particles(values, weights)
+
+
+def _parse_value(text: str) -> Any:
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _parse_options(items: tuple[str, ...]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"--option: expected KEY=VALUE, got {item!r}")
+        out[key] = _parse_value(text)
+    return out
+
+
+@click.command("infer")
+@_graph_option
+@_weights_option
+@click.option("--backend", default="exact", show_default=True, help="Backend name.")
+@click.option("--top-k", "top_k", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option(
+    "--context",
+    "contexts",
+    multiple=True,
+    metavar="NAME=VALUE[,VALUE...]",
+    help="A context input; several comma-separated values are particles.",
+)
+@click.option("--particle-weights", default=None, metavar="W,...", help="Weights of the particles.")
+@_option_option
+@json_option
+def infer(
+    graph_name: str,
+    weights: str | None,
+    backend: str,
+    top_k: int,
+    contexts: tuple[str, ...],
+    particle_weights: str | None,
+    options: tuple[str, ...],
+    as_json: bool,
+) -> None:
+    """Most probable assignments of a factor graph at a context, best first.
+
+    elapsed_ms is the wall time of one inference call (factor networks + search), timed
+    after one untimed warm-up call so that it excludes first-call costs.
+    """
+    import pgm
+
+    graph = load_cli_graph(graph_name, weights)
+    context = _parse_contexts(contexts, particle_weights)
+    be = pgm.make_backend(backend, **_parse_options(options))
+    pgm.infer(graph, context, top_k, be)
+    t0 = time.perf_counter()
+    result = pgm.infer(graph, context, top_k, be)
+    elapsed_ms = (time.perf_counter() - t0) * 1e3
+    data = result.to_dict()
+    if as_json:
+        emit_json(
+            {"backend": data["backend"], "candidates": data["candidates"], "elapsed_ms": elapsed_ms}
+        )
+        return
+    names = list(graph.variable_names)
+    click.echo(f"backend {backend}: {len(result)} candidates in {elapsed_ms:.3f} ms")
+    click.echo("  ".join(["rank", "log_pot", "prob", *names]))
+    for i, c in enumerate(data["candidates"], 1):
+        vals = [_fmt(c["assignment"][n]) for n in names]
+        click.echo("  ".join([str(i), f"{c['log_potential']:.4f}", f"{c['prob']:.4f}", *vals]))
+
+
+def _fmt(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+@click.command("compare-backends")
+@_graph_option
+@_weights_option
+@click.option(
+    "--backends",
+    default="exact,enumerate,beam,sample,pyro",
+    show_default=True,
+    help="Comma-separated backend names.",
+)
+@click.option(
+    "--contexts", "num_contexts", type=click.IntRange(min=1), default=50, show_default=True
+)
+@click.option("--top-k", "top_k", type=click.IntRange(min=1), default=5, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seeds the random contexts.")
+@click.option(
+    "--context-range",
+    "ranges",
+    multiple=True,
+    metavar="NAME=LO:HI",
+    help="Range of a context input (presets: E=0:0.1 m, B=-1:1 1/m; others 0:1).",
+)
+@click.option(
+    "--option",
+    "options",
+    multiple=True,
+    metavar="BACKEND.KEY=VALUE",
+    help="Backend option, e.g. beam.width=64.",
+)
+@json_option
+def compare_backends(
+    graph_name: str,
+    weights: str | None,
+    backends: str,
+    num_contexts: int,
+    top_k: int,
+    seed: int,
+    ranges: tuple[str, ...],
+    options: tuple[str, ...],
+    as_json: bool,
+) -> None:
+    """Compare backends with exact over N random contexts.
+
+    Per backend: top-1 agreement with exact, top-k overlap (|set ∩ exact's| / k), mean
+    top-1 regret (exact's best log-potential minus the backend's), median latency.
+    """
+    import numpy as np
+
+    import pgm
+
+    graph = load_cli_graph(graph_name, weights)
+    names = [b.strip() for b in backends.split(",") if b.strip()]
+    for n in names:
+        if n not in pgm.BACKENDS:
+            raise UserError(
+                f"unknown backend {n!r}; known backends: {', '.join(sorted(pgm.BACKENDS))}"
+            )
+    per_backend: dict[str, dict[str, Any]] = {n: {} for n in names}
+    for item in options:
+        key, sep, text = item.partition("=")
+        be_name, dot, opt = key.partition(".")
+        if not sep or not dot or be_name not in per_backend:
+            raise UserError(
+                f"--option: expected BACKEND.KEY=VALUE for a listed backend, got {item!r}"
+            )
+        per_backend[be_name][opt] = _parse_value(text)
+    bounds = {c: _PRESET_CONTEXT_RANGES.get(c, (0.0, 1.0)) for c in graph.contexts}
+    for item in ranges:
+        name, sep, text = item.partition("=")
+        lo, colon, hi = text.partition(":")
+        if not sep or not colon or name not in bounds:
+            raise UserError(
+                f"--context-range: expected NAME=LO:HI for a graph context, got {item!r}"
+            )
+        bounds[name] = (_number(lo, "--context-range"), _number(hi, "--context-range"))
+    rng = np.random.default_rng(seed)
+    contexts = [
+        {c: float(rng.uniform(lo, hi)) for c, (lo, hi) in bounds.items()}
+        for _ in range(num_contexts)
+    ]
+    exact = pgm.make_backend("exact")
+    references = [pgm.infer(graph, c, top_k, exact) for c in contexts]
+    rows = []
+    for n in names:
+        be = pgm.make_backend(n, **per_backend[n])
+        agree, overlap, regret, times = [], [], [], []
+        error = None
+        for c, ref in zip(contexts, references):
+            try:
+                t0 = time.perf_counter()
+                res = pgm.infer(graph, c, top_k, be)
+                times.append((time.perf_counter() - t0) * 1e3)
+            except ValueError as exc:
+                error = " ".join(str(exc).split())
+                break
+            agree.append(bool(np.array_equal(res.indices[0], ref.indices[0])))
+            ref_set = {tuple(r) for r in ref.indices}
+            overlap.append(len(ref_set & {tuple(r) for r in res.indices}) / len(ref_set))
+            regret.append(float(ref.log_potentials[0] - res.log_potentials[0]))
+        row: dict[str, Any] = {"backend": n, "options": per_backend[n]}
+        if error is not None:
+            row["error"] = error
+        else:
+            row.update(
+                top1_agreement=float(np.mean(agree)),
+                topk_overlap=float(np.mean(overlap)),
+                top1_regret=float(np.mean(regret)),
+                median_ms=float(np.median(times)),
+            )
+        rows.append(row)
+    if as_json:
+        emit_json(
+            {
+                "graph": graph_name,
+                "contexts": num_contexts,
+                "top_k": top_k,
+                "seed": seed,
+                "backends": rows,
+            }
+        )
+        return
+    click.echo(f"{graph_name}: {num_contexts} random contexts (seed {seed}), top-{top_k}, vs exact")
+    click.echo(
+        f"{'backend':<10} {'top1 agree':>10} {'topk overlap':>12} {'regret':>8} {'median ms':>10}"
+    )
+    for r in rows:
+        if "error" in r:
+            click.echo(f"{r['backend']:<10} cannot serve: {r['error']}")
+        else:
+            click.echo(
+                f"{r['backend']:<10} {r['top1_agreement']:>10.3f} {r['topk_overlap']:>12.3f} "
+                f"{r['top1_regret']:>8.4f} {r['median_ms']:>10.3f}"
+            )
+
+
+@click.command("graph")
+@_graph_option
+@click.option(
+    "--out",
+    "out_file",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="PNG file (a .dot suffix writes DOT text instead).",
+)
+@click.option("--dot", "dot_file", type=click.Path(dir_okay=False), default=None, help="DOT file.")
+@json_option
+def plot_graph(graph_name: str, out_file: str | None, dot_file: str | None, as_json: bool) -> None:
+    """Draw a factor graph to PNG and/or Graphviz DOT text."""
+    import pgm
+
+    if out_file is None and dot_file is None:
+        raise UserError("plot graph: give --out FILE.png and/or --dot FILE.dot")
+    graph = load_cli_graph(graph_name, None, need_weights=False)
+    written = []
+    if out_file is not None and Path(out_file).suffix.lower() == ".dot":
+        dot_file, out_file = out_file, None
+    if out_file is not None:
+        written.append(str(pgm.draw_png(graph, out_file)))
+    if dot_file is not None:
+        Path(dot_file).write_text(pgm.to_dot(graph), encoding="utf-8")
+        written.append(str(dot_file))
+    if as_json:
+        emit_json({"out": written})
+    else:
+        for w in written:
+            click.echo(f"wrote {w}")
