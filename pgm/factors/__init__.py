@@ -14,7 +14,6 @@ the domain sizes of its scope, which checks a table's shape and builds a network
 
 from __future__ import annotations
 
-
 from pgm.factors.neural import FactorNetwork, NeuralFactor
 from pgm.factors.tabular import TabularFactor
 

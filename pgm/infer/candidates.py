@@ -50,7 +50,7 @@ class Candidates:
         return replace(self, stats={**self.stats, **extra})
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data: ``backend``, ``candidates`` (``assignment``, ``log_potential``, ``prob``), ``stats``."""
+        """Plain data: backend, candidates (assignment, log_potential, prob), stats."""
         return {
             "backend": self.backend,
             "candidates": [
