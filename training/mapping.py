@@ -94,6 +94,10 @@ def write_mapping(
 def read_mapping(path: str | Path) -> list[dict[str, Any]]:
     """Read and validate a mapping CSV: exact columns, finite numbers."""
     path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"mapping file not found: {path} (make one with 'gaitgraph train ga')"
+        )
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
         if tuple(reader.fieldnames or ()) != MAPPING_COLUMNS:

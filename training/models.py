@@ -1,0 +1,105 @@
+"""The pretrained factor graphs that ship with the package, and how they are made.
+
+``training/data/models/<name>.json`` + ``<name>.safetensors`` (pgm's save format) are the
+output of :func:`fit_preset` on the shipped mappings (``gaitgraph train fit``).
+
+============  ==================  =======================  ===================
+name          preset              mapping                  CPG formulation
+============  ==================  =======================  ===================
+``fig5``      ``pgm.presets.fig5_graph``      ``mapping_proposed.csv``  proposed
+``kent2021``  ``pgm.presets.kent2021_graph``  ``mapping_legacy.csv``    legacy
+============  ==================  =======================  ===================
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from training.fit import FitConfig, fit_graph, heldout_report
+from training.mapping import mapping_path, read_mapping
+
+__all__ = ["PRESETS", "Preset", "models_dir", "pretrained_path", "fit_preset", "load_pretrained"]
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    formulation: str
+
+    def factory(self, seed: int = 0) -> Callable[[], Any]:
+        from cpg import DEFAULT_DOMAINS
+        from pgm.presets import fig5_graph, kent2021_graph
+
+        build = {"fig5": fig5_graph, "kent2021": kent2021_graph}[self.name]
+        domains = {k: list(v) for k, v in DEFAULT_DOMAINS.items()}
+        return lambda: build(domains, seed=seed)
+
+
+PRESETS: dict[str, Preset] = {
+    "fig5": Preset("fig5", "proposed"),
+    "kent2021": Preset("kent2021", "legacy"),
+}
+
+
+def models_dir() -> Path:
+    return Path(__file__).parent / "data" / "models"
+
+
+def pretrained_path(name: str, directory: str | Path | None = None) -> Path:
+    """Spec file of a shipped model (it may not exist yet)."""
+    if name not in PRESETS:
+        raise ValueError(f"graph: unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    return (Path(directory) if directory else models_dir()) / f"{name}.json"
+
+
+def load_pretrained(name: str, directory: str | Path | None = None):
+    """The shipped trained graph ``name``, or ``None`` when no trained weights exist."""
+    from pgm.spec import load_graph
+
+    path = pretrained_path(name, directory)
+    if not path.is_file():
+        return None
+    return load_graph(path)
+
+
+def fit_preset(
+    name: str,
+    mapping_file: str | Path | None = None,
+    out_dir: str | Path | None = None,
+    config: FitConfig = FitConfig(),
+) -> dict[str, Any]:
+    """Held-out report, then train on all rows and save spec + safetensors; return a summary."""
+    from pgm.spec import save_graph
+
+    preset = PRESETS[name]
+    mapping_file = Path(mapping_file) if mapping_file else mapping_path(preset.formulation)
+    rows = read_mapping(mapping_file)
+    wrong = {r["formulation"] for r in rows} - {preset.formulation}
+    if wrong:
+        raise ValueError(
+            f"{mapping_file}: {name} is trained on the {preset.formulation} mapping, "
+            f"found rows of {sorted(wrong)}"
+        )
+    factory = preset.factory(seed=config.seed)
+    report = heldout_report(factory, rows, config)
+    graph = factory()
+    train_ll = fit_graph(graph, rows, config)
+    spec_path = pretrained_path(name, out_dir)
+    spec_path.parent.mkdir(parents=True, exist_ok=True)
+    weights = save_graph(graph, spec_path)
+    summary = {
+        "graph": name,
+        "mapping": str(mapping_file),
+        "rows": len(rows),
+        "spec": str(spec_path),
+        "weights": str(weights),
+        "config": config.__dict__,
+        "heldout": report.as_dict(),
+        "train_loglik_all_rows": train_ll,
+    }
+    spec_path.with_suffix(".fit.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
