@@ -1,0 +1,169 @@
+"""Gait -> joints: CPG state -> six foot targets -> IK -> position control, every physics step.
+
+Every step :meth:`GaitDriver.step` advances the CPG by one physics step, turns the
+oscillator state into foot targets in the body frame (``cpg.foot_targets``'s rule:
+``(nominal_x + x, nominal_y, -h + max(y, 0))``), solves the leg IK, sends the joint
+targets to PyBullet's position motors (torque-limited to the HEBI-like limits of
+:class:`sim.robot.RobotGeometry`), steps the physics and accounts the contacts:
+
+=========================  ====================================================
+counter                    meaning
+=========================  ====================================================
+``steps``                  physics steps taken
+``self_contact_steps``     steps with any contact between links of two legs
+``chassis_contact_steps``  steps with any contact between chassis and terrain
+=========================  ====================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.kinematics import LegKinematics
+from sim.robot import RobotModel
+
+__all__ = ["ContactStats", "GaitDriver", "MotorSettings"]
+
+
+@dataclass(frozen=True)
+class MotorSettings:
+    """Joint position control (PyBullet ``POSITION_CONTROL``).
+
+    ================  ===================================================  =======
+    field             meaning                                              default
+    ================  ===================================================  =======
+    position_gain     PyBullet's position gain kp (dimensionless)          0.3
+    velocity_gain     PyBullet's velocity gain kd (dimensionless)          1.0
+    torque_scale      factor on every torque limit (weakened actuators)    1.0
+    ================  ===================================================  =======
+    """
+
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    torque_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.position_gain > 0 or not self.velocity_gain >= 0:
+            raise ValueError("MotorSettings: position_gain must be > 0 and velocity_gain >= 0")
+        if not self.torque_scale > 0:
+            raise ValueError("MotorSettings.torque_scale must be > 0")
+
+
+@dataclass
+class ContactStats:
+    """Per-step contact counters of a run (see the module table)."""
+
+    steps: int = 0
+    self_contact_steps: int = 0
+    chassis_contact_steps: int = 0
+
+    @property
+    def any_self_contact(self) -> bool:
+        return self.self_contact_steps > 0
+
+    @property
+    def chassis_contact_fraction(self) -> float:
+        return self.chassis_contact_steps / self.steps if self.steps else 0.0
+
+    def as_dict(self) -> dict:
+        return {
+            "steps": self.steps,
+            "self_contact_steps": self.self_contact_steps,
+            "chassis_contact_steps": self.chassis_contact_steps,
+            "any_self_contact": self.any_self_contact,
+            "chassis_contact_fraction": self.chassis_contact_fraction,
+        }
+
+
+class GaitDriver:
+    """Drives one robot in one client from a CPG (anything with ``advance(dt)``, ``state``
+    (6, 2) and ``params.h``; :class:`cpg.CPG` in practice)."""
+
+    def __init__(
+        self,
+        client,
+        robot: RobotModel,
+        kinematics: LegKinematics,
+        cpg,
+        time_step_s: float,  # CPG advance per step() call, s
+        motor: MotorSettings = MotorSettings(),
+        terrain_bodies: tuple[int, ...] = (),
+    ) -> None:
+        self.client = client
+        self.robot = robot
+        self.kinematics = kinematics
+        self.cpg = cpg
+        self.dt = float(time_step_s)
+        self.motor = motor
+        self.terrain_bodies = tuple(terrain_bodies)
+        self.contacts = ContactStats()
+        self.joint_offsets = np.zeros(18)  # added to every target (encoder drift), rad
+        self._targets = np.empty(18)
+        self._body = robot.body_id
+        self._joints = list(robot.joint_indices)
+        self._forces = (kinematics.geometry.torque_limits * motor.torque_scale).tolist()
+        self._kp = [motor.position_gain] * 18
+        self._kd = [motor.velocity_gain] * 18
+        self._position_control = client.POSITION_CONTROL
+
+    def joint_targets(self) -> np.ndarray:
+        """(18,) joint targets of the current CPG state, rad (a view, overwritten next step)."""
+        self.kinematics.oscillators_to_joints(self.cpg.state, self.cpg.params.h, self._targets)
+        if self.joint_offsets.any():
+            self._targets += self.joint_offsets
+        return self._targets
+
+    def place(self, position_xy, yaw: float) -> None:
+        """Put the robot at rest at ``position_xy`` facing ``yaw``, legs at the CPG's targets,
+        soles on z = 0 (on flat ground), joints and base at rest."""
+        c = self.client
+        q = self.joint_targets()
+        for j, angle in zip(self._joints, q, strict=True):
+            c.resetJointState(self._body, j, float(angle), 0.0)
+        height = float(self.cpg.params.h) + 0.005
+        orientation = c.getQuaternionFromEuler((0.0, 0.0, float(yaw)))
+        c.resetBasePositionAndOrientation(
+            self._body, [float(position_xy[0]), float(position_xy[1]), height], orientation
+        )
+        c.resetBaseVelocity(self._body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self.command()
+
+    def command(self) -> None:
+        """Send the current targets to the motors (no physics step, no CPG step)."""
+        self.client.setJointMotorControlArray(
+            self._body,
+            self._joints,
+            self._position_control,
+            targetPositions=self.joint_targets().tolist(),
+            forces=self._forces,
+            positionGains=self._kp,
+            velocityGains=self._kd,
+        )
+
+    def hold(self, steps: int) -> None:
+        """Step the physics ``steps`` times holding the current targets (settling); the
+        contacts of these steps are not counted."""
+        self.command()
+        for _ in range(int(steps)):
+            self.client.stepSimulation()
+
+    def step(self) -> None:
+        """One control + physics step (CPG advance, IK, motors, physics, contact accounting)."""
+        self.cpg.advance(self.dt)
+        self.command()
+        self.client.stepSimulation()
+        self.count_contacts()
+
+    def count_contacts(self) -> None:
+        """Account the contacts of the physics step just taken."""
+        c = self.client
+        stats = self.contacts
+        stats.steps += 1
+        if c.getContactPoints(bodyA=self._body, bodyB=self._body):
+            stats.self_contact_steps += 1
+        for body in self.terrain_bodies:
+            if c.getContactPoints(bodyA=self._body, bodyB=body, linkIndexA=-1):
+                stats.chassis_contact_steps += 1
+                break
