@@ -1,0 +1,187 @@
+"""Path-following controllers: the interface, a registry by name, ``baseline`` and ``fixed``.
+
+The episode loop (:mod:`sim.episode`) calls ``controller.plan(observation)`` at t = 0 and
+then every replan period (default 1 s). The observation carries the time, the base pose,
+E (perception, m), B (pure pursuit curvature, 1/m), the running CPG's state and
+formulation. ``plan`` returns :class:`cpg.GaitParams`, or a :class:`Plan` when it also
+wants to choose the CPG formulation or report the convergence time T_P it predicted.
+A controller's ``formulation`` attribute is the formulation the episode starts with.
+
+Controllers are looked up by name in :data:`CONTROLLERS`, a table of
+``name -> "module:factory"``; a factory takes the controller's options (a mapping) and
+returns the controller. Entries whose module does not exist yet are skipped, so other
+areas (issue 6: ``kent2021``, ``proposed``) add one line here.
+
+``baseline`` (SPEC §6.7, the paper's hand-tuned controller): alternating tripod,
+ellipse (d = 2), b = h = 0.2 m and
+
+    a1 = 0.15 beta + 0.05,  a2 = 0.15 (1 - beta) + 0.05,  both clamped to [0.05, 0.15],
+    beta = clip(0.5 - 0.5 * kappa / kappa_full, 0, 1)
+
+where kappa is the pure-pursuit curvature (1/m, > 0 = left) and ``kappa_full`` the
+curvature the robot walks with at the extreme setting a1 = 0.05, a2 = 0.15 (measured on
+our robot with b = h = 0.2 m: 0.53 1/m; see docs/sim.md). So kappa = 0 gives beta = 0.5
+(a1 = a2 = 0.125 m, straight), kappa >= kappa_full gives beta = 0 (a1 = 0.05, a2 = 0.15:
+full left) and kappa <= -kappa_full gives beta = 1 (full right); in between the step
+difference a2 - a1 = 0.3 (0.5 - beta) is proportional to kappa.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Protocol
+
+import numpy as np
+
+__all__ = [
+    "CONTROLLERS",
+    "BaselineController",
+    "Controller",
+    "FixedController",
+    "Observation",
+    "Plan",
+    "baseline_steering",
+    "controller_names",
+    "make_controller",
+]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a controller sees at a replan.
+
+    ============  ==================================================  =========
+    field         meaning                                             unit
+    ============  ==================================================  =========
+    t             time since the episode started                      s
+    pose          base (x, y, yaw) in the world frame                 m, m, rad
+    E             perception's average obstacle height                m
+    B             pure-pursuit curvature, > 0 = left                  1/m
+    cpg_state     (6, 2) oscillator state, None before the CPG runs   m
+    params        parameters executing now, None at t = 0             --
+    formulation   formulation of the running CPG                      --
+    ============  ==================================================  =========
+    """
+
+    t: float
+    pose: tuple[float, float, float]
+    E: float
+    B: float
+    cpg_state: np.ndarray | None
+    params: Any | None
+    formulation: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A controller's decision: parameters, optionally a formulation switch and T_P (s)."""
+
+    params: Any
+    formulation: str | None = None
+    T_P: float | None = None
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+class Controller(Protocol):
+    name: str
+    formulation: str
+
+    def plan(self, observation: Observation) -> Any:  # GaitParams | Plan
+        ...
+
+
+def baseline_steering(curvature: float, full_turn_curvature: float) -> float:
+    """beta in [0, 1] from the pure-pursuit curvature (module docstring); 0.5 = straight."""
+    if not math.isfinite(curvature):
+        return 0.5
+    return float(np.clip(0.5 - 0.5 * curvature / full_turn_curvature, 0.0, 1.0))
+
+
+class BaselineController:
+    """SPEC §6.7 baseline; options: ``full_turn_curvature`` (1/m), ``b``, ``h`` (m)."""
+
+    name = "baseline"
+    formulation = "proposed"
+
+    def __init__(
+        self, full_turn_curvature: float = 0.53, b: float = 0.2, h: float = 0.2, d: float = 2.0
+    ) -> None:
+        if not full_turn_curvature > 0:
+            raise ValueError("baseline: full_turn_curvature must be > 0 (1/m)")
+        self.full_turn_curvature = float(full_turn_curvature)
+        self.b, self.h, self.d = float(b), float(h), float(d)
+
+    def step_lengths(self, curvature: float) -> tuple[float, float]:
+        beta = baseline_steering(curvature, self.full_turn_curvature)
+        a1 = min(max(0.15 * beta + 0.05, 0.05), 0.15)
+        a2 = min(max(0.15 * (1.0 - beta) + 0.05, 0.05), 0.15)
+        return a1, a2
+
+    def plan(self, observation: Observation):
+        from cpg import GaitParams
+
+        a1, a2 = self.step_lengths(observation.B)
+        return GaitParams.for_gait("tripod", d=self.d, a1=a1, a2=a2, b=self.b, h=self.h)
+
+
+class FixedController:
+    """Executes the same parameters at every replan; options: ``params`` (a mapping of the
+    ten parameters, or GaitParams) and ``formulation``."""
+
+    name = "fixed"
+
+    def __init__(self, params: Any = None, formulation: str = "proposed") -> None:
+        from cpg import FORMULATIONS, GaitParams
+
+        if params is None:
+            raise ValueError("fixed controller: option 'params' is required")
+        if not isinstance(params, GaitParams):
+            params = GaitParams.from_assignment(dict(params))
+        if formulation not in FORMULATIONS:
+            raise ValueError(f"fixed controller: formulation must be one of {FORMULATIONS}")
+        self.params = params
+        self.formulation = formulation
+
+    def plan(self, observation: Observation):
+        return self.params
+
+
+#: name -> "module:factory"; a missing module is skipped (its area has not landed yet).
+CONTROLLERS: Mapping[str, str] = MappingProxyType(
+    {
+        "baseline": "sim.controllers:BaselineController",
+        "fixed": "sim.controllers:FixedController",
+        "kent2021": "sim.inference_controllers:make_kent2021",
+        "proposed": "sim.inference_controllers:make_proposed",
+    }
+)
+
+
+def _resolve(name: str):
+    module_name, attr = CONTROLLERS[name].split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name == module_name:
+            return None
+        raise
+    return getattr(module, attr, None)
+
+
+def controller_names() -> tuple[str, ...]:
+    """Names of the controllers available now."""
+    return tuple(name for name in CONTROLLERS if _resolve(name) is not None)
+
+
+def make_controller(name: str, options: Mapping[str, Any] | None = None) -> Controller:
+    """The controller ``name`` built with ``options``; ValueError for an unknown name."""
+    factory = _resolve(name) if name in CONTROLLERS else None
+    if factory is None:
+        raise ValueError(
+            f"controller: unknown name {name!r}; known: {', '.join(controller_names())}"
+        )
+    return factory(**dict(options or {}))

@@ -1,0 +1,57 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpg import GaitParams
+from sim.episode import RolloutConfig, run_rollout
+
+
+def _tripod(**kw) -> GaitParams:
+    return GaitParams.for_gait("tripod", **kw)
+
+
+def test_tripod_walks_1_5_m_in_10_s_on_flat_ground():
+    result = run_rollout(RolloutConfig(params=_tripod(a1=0.1, a2=0.1), duration_s=10.0))
+    assert result.failure_reason is None
+    start, end = result.trajectory[0], result.trajectory[-1]
+    assert end[0] == pytest.approx(10.0)
+    assert np.hypot(end[1] - start[1], end[2] - start[2]) >= 1.5
+    assert end[1] > start[1] + 1.5  # forward is +x
+
+
+@pytest.mark.parametrize(
+    "a1, a2, sign", [(0.05, 0.15, 1.0), (0.15, 0.05, -1.0)], ids=["a1<a2-left", "a1>a2-right"]
+)
+def test_step_length_difference_turns(a1, a2, sign):
+    result = run_rollout(RolloutConfig(params=_tripod(a1=a1, a2=a2), duration_s=5.0))
+    assert result.failure_reason is None
+    yaw = np.unwrap(result.trajectory[:, 3])
+    assert sign * (yaw[-1] - yaw[0]) > 0.5
+
+
+def test_chassis_contact_is_detected_when_the_body_is_too_low_for_the_obstacles():
+    low = _tripod(a1=0.1, a2=0.1, b=0.05, h=0.12)  # chassis bottom at 0.08 m
+    flat = run_rollout(RolloutConfig(params=low, duration_s=6.0))
+    rough = run_rollout(RolloutConfig(params=low, obstacle_height_m=0.1, duration_s=6.0, seed=3))
+    assert flat.chassis_contact_fraction == 0.0
+    assert rough.chassis_contact_fraction > 0.0
+    high = _tripod(a1=0.1, a2=0.1, b=0.2, h=0.24)
+    clear = run_rollout(RolloutConfig(params=high, obstacle_height_m=0.1, duration_s=6.0, seed=3))
+    assert clear.chassis_contact_fraction < rough.chassis_contact_fraction
+
+
+def test_leg_leg_self_contact_is_detected():
+    # left steps far longer than the legs' spacing: front and middle left legs collide
+    crossing = run_rollout(RolloutConfig(params=_tripod(a1=0.4, a2=0.1), duration_s=3.0))
+    normal = run_rollout(RolloutConfig(params=_tripod(a1=0.1, a2=0.1), duration_s=3.0))
+    assert crossing.self_contact
+    assert not normal.self_contact
+    assert normal.contacts["steps"] == 3 * 240
+
+
+def test_same_seed_same_rollout():
+    config = RolloutConfig(params=_tripod(), obstacle_height_m=0.05, duration_s=2.0, seed=7)
+    a, b = run_rollout(config), run_rollout(config)
+    np.testing.assert_array_equal(a.trajectory, b.trajectory)
+    assert a.contacts == b.contacts

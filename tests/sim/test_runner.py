@@ -1,0 +1,75 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpg import GaitParams
+from sim.episode import EpisodeConfig, RolloutConfig
+from sim.paths import builtin_path
+from sim.runner import Runner, run_many, simulate
+from sim.terrain import TerrainConfig
+
+
+def _configs():
+    tripod = GaitParams.for_gait("tripod", a1=0.1, a2=0.125)
+    return [
+        RolloutConfig(params=tripod, obstacle_height_m=0.1, duration_s=1.5, seed=1),
+        EpisodeConfig(
+            path=builtin_path(1),
+            terrain=TerrainConfig(kind="ramp_along_path"),
+            seed=2,
+            time_limit_s=1.5,
+        ),
+        RolloutConfig(params=tripod.mirrored(), duration_s=1.0, seed=3),
+    ]
+
+
+def _assert_same(results, reference):
+    assert len(results) == len(reference)
+    for got, want in zip(results, reference, strict=True):
+        assert type(got) is type(want)
+        np.testing.assert_array_equal(got.trajectory, want.trajectory)
+        assert got.contacts == want.contacts
+        assert got.failure_reason == want.failure_reason
+
+
+@pytest.fixture(scope="module")
+def serial_results():
+    return run_many(_configs(), executor="serial")
+
+
+def test_results_come_back_in_input_order(serial_results):
+    kinds = [type(r).__name__ for r in serial_results]
+    assert kinds == ["RolloutResult", "EpisodeResult", "RolloutResult"]
+    assert serial_results[2].trajectory[-1, 0] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_process_executor_gives_identical_results(serial_results):
+    progress = []
+    with Runner("process", workers=2) as runner:
+        _assert_same(runner.map(_configs(), lambda d, n: progress.append((d, n))), serial_results)
+        _assert_same(runner.map(_configs()[:1]), serial_results[:1])  # the pool is reused
+    assert progress[-1] == (3, 3)
+
+
+@pytest.mark.slow
+def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results):
+    pytest.importorskip("ray")
+    _assert_same(run_many(_configs(), executor="ray", workers=2), serial_results)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"executor": "mpi"}, "executor"), ({"workers": 0}, "workers"),
+     ({"executor": "process", "ray_address": "auto"}, "ray_address")],
+    ids=["executor", "workers", "address-without-ray"],
+)  # fmt: skip
+def test_bad_runner_arguments_name_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        Runner(**kwargs)
+
+
+def test_simulate_rejects_other_objects():
+    with pytest.raises(ValueError, match="EpisodeConfig"):
+        simulate({"controller": "baseline"})
