@@ -1,0 +1,97 @@
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sim.paths import BUILTIN_PATHS, builtin_path
+from sim.plots import PathPanel, plot_path_grid, plot_paths
+
+
+def offset_trajectory(path, offset_m: float) -> np.ndarray:
+    t = np.linspace(0.0, 30.0, len(path.xy))
+    return np.column_stack([t, path.xy[:, 0], path.xy[:, 1] + offset_m, np.zeros_like(t)])
+
+
+def read_png(file) -> np.ndarray:
+    from matplotlib.image import imread
+
+    return imread(file)
+
+
+@pytest.mark.parametrize("suffix", ["png", "svg", "pdf"])
+def test_plot_paths_writes_a_figure(tmp_path, suffix):
+    path = builtin_path(2)
+    out = tmp_path / f"paths.{suffix}"
+    plot_paths(path, [offset_trajectory(path, 0.1), offset_trajectory(path, -0.2)], out, "path 2")
+    assert out.stat().st_size > 1000
+    if suffix == "png":
+        image = read_png(out)
+        assert image.shape[0] > 300 and image.shape[1] > 300
+        # Something coloured (the executed trajectories) besides black, white and grey.
+        rgb = image[..., :3]
+        assert np.any(rgb.max(axis=-1) - rgb.min(axis=-1) > 0.3)
+
+
+def test_plot_does_not_import_pyplot_or_switch_backend(tmp_path):
+    # In a fresh interpreter: plotting leaves pyplot unimported and the backend unchosen.
+    code = (
+        "import sys, matplotlib\n"
+        "from sim.paths import builtin_path\n"
+        "from sim.plots import plot_paths\n"
+        f"plot_paths(builtin_path(1), [], {str(tmp_path / 'x.png')!r})\n"
+        "print('matplotlib.pyplot' in sys.modules, matplotlib.rcParams._get_backend_or_none())\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert result.stdout.split() == ["False", "None"]
+    assert (tmp_path / "x.png").stat().st_size > 1000
+
+
+def test_equal_aspect_keeps_shapes(tmp_path):
+    # A 2.5 m arc must look round: the axes' data aspect is 1.
+    from matplotlib.figure import Figure
+
+    from sim.plots import draw_paths
+
+    fig = Figure()
+    ax = fig.add_subplot()
+    draw_paths(ax, builtin_path(2), [offset_trajectory(builtin_path(2), 0.05)])
+    assert ax.get_aspect() == 1.0
+
+
+def test_grid_of_controllers_by_paths(tmp_path):
+    panels = [
+        [
+            PathPanel(
+                builtin_path(n), [offset_trajectory(builtin_path(n), 0.1)], [name], f"path {n}"
+            )
+            for n in BUILTIN_PATHS
+        ]
+        for name in ("baseline", "proposed")
+    ]
+    out = tmp_path / "grid.png"
+    plot_path_grid(panels, out, title="flat terrain")
+    image = read_png(out)
+    assert image.shape[1] > image.shape[0]  # 3 columns wider than 2 rows
+
+
+@pytest.mark.parametrize(
+    "trajectories, labels, match",
+    [
+        ([np.zeros((5, 5))], None, "trajectories\\[0\\]"),
+        ([np.zeros((5, 4))], ["a", "b"], "labels"),
+    ],
+    ids=["bad-shape", "label-count"],
+)
+def test_bad_input_is_a_value_error(tmp_path, trajectories, labels, match):
+    with pytest.raises(ValueError, match=match):
+        plot_paths(builtin_path(1), trajectories, tmp_path / "x.png", labels=labels)
+
+
+def test_missing_directory_is_reported(tmp_path):
+    with pytest.raises(FileNotFoundError, match="out_file"):
+        plot_paths(builtin_path(1), [], tmp_path / "absent" / "x.png")
