@@ -9,7 +9,7 @@ import click
 from gaitgraph.errors import UserError
 from gaitgraph.output import emit_json, json_option
 
-__all__ = ["plot_field", "train_fit"]
+__all__ = ["plot_field", "train_fit", "train_ga"]
 
 
 @click.command("field")
@@ -85,3 +85,162 @@ def train_fit(graphs, mappings, out_dir, epochs, seed, as_json) -> None:
             )
     if as_json:
         emit_json({"fits": results})
+
+
+def _floats(option: str, text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise UserError(f"{option}: expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise UserError(f"{option}: expected at least one number")
+    return values
+
+
+@click.command("ga")
+@click.option(
+    "--cpg",
+    "formulation",
+    type=click.Choice(["proposed", "legacy"]),
+    required=True,
+    help="CPG formulation (legacy fixes d = 2).",
+)
+@click.option("--population", type=click.IntRange(min=2), default=24, show_default=True)
+@click.option("--generations", type=click.IntRange(min=1), default=15, show_default=True)
+@click.option(
+    "--rollout-s",
+    type=click.FloatRange(min=0.1),
+    default=8.0,
+    show_default=True,
+    help="Simulated seconds per individual.",
+)
+@click.option("--rows-per-combination", type=click.IntRange(min=1), default=7, show_default=True)
+@click.option("--environments", default=None, help="E values (m), comma-separated.")
+@click.option("--behaviours", default=None, help="B values (1/m), comma-separated.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option(
+    "--executor",
+    type=click.Choice(["serial", "process", "ray"]),
+    default="process",
+    show_default=True,
+)
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Default: all CPUs.")
+@click.option("--ray-address", default=None, help="An existing Ray cluster ('auto' or host:port).")
+@click.option(
+    "--checkpoint",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Checkpoint file (default: runs/ga_<cpg>.json).",
+)
+@click.option("--resume", is_flag=True, help="Continue from the checkpoint.")
+@click.option(
+    "--out",
+    "out_file",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Mapping CSV (default: the package's training/data/mapping_<cpg>.csv).",
+)
+@click.option(
+    "--curves",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Also draw best fitness per generation to this PNG.",
+)
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@json_option
+def train_ga(
+    formulation,
+    population,
+    generations,
+    rollout_s,
+    rows_per_combination,
+    environments,
+    behaviours,
+    seed,
+    executor,
+    workers,
+    ray_address,
+    checkpoint,
+    resume,
+    out_file,
+    curves,
+    progress,
+    as_json,
+) -> None:
+    """Run the genetic algorithm over every (E, B) and write the mapping CSV."""
+    import json as json_module
+    import time
+
+    from tqdm import tqdm
+
+    from cpg import DEFAULT_DOMAINS
+    from training.ga import TRAINING_BEHAVIOURS, TRAINING_ENVIRONMENTS, GAConfig, run_ga
+    from training.mapping import mapping_path, mapping_rows, write_mapping
+    from training.plots import plot_convergence
+    from training.rollouts import RolloutSettings, SimEvaluator
+
+    config = GAConfig(
+        formulation=formulation,
+        domains={k: tuple(v) for k, v in DEFAULT_DOMAINS.items()},
+        population=population,
+        generations=generations,
+        rows_per_combination=rows_per_combination,
+        seed=seed,
+        environments=_floats("--environments", environments) or TRAINING_ENVIRONMENTS,
+        behaviours=_floats("--behaviours", behaviours) or TRAINING_BEHAVIOURS,
+        fixed={"d": 2.0} if formulation == "legacy" else {},
+    )
+    settings = RolloutSettings(formulation=formulation, duration_s=rollout_s)
+    checkpoint = Path(checkpoint) if checkpoint else Path("runs") / f"ga_{formulation}.json"
+    out = Path(out_file) if out_file else mapping_path(formulation)
+    bar = tqdm(total=generations, unit="gen", disable=not progress or as_json, leave=False)
+
+    def on_generation(generation: int, best: dict[str, float]) -> None:
+        bar.update(1)
+        bar.set_postfix(best=f"{max(best.values()):.2f}")
+
+    started = time.perf_counter()
+    with SimEvaluator(settings, executor, workers, ray_address) as evaluator:
+        result = run_ga(config, evaluator, checkpoint, resume, on_generation)
+    bar.close()
+    wall = time.perf_counter() - started
+    rows = mapping_rows(result)
+    from sim.client import SimSettings
+
+    provenance = {
+        "command": "gaitgraph train ga",
+        "config": config.to_json(),
+        "rollout": {
+            "duration_s": settings.duration_s,
+            "formulation": formulation,
+            "fitness_weights": settings.weights.__dict__,
+        },
+        "sim": SimSettings().__dict__,
+        "executor": executor,
+        "wall_s_this_run": wall,
+        "rollouts_this_run": evaluator.rollouts,
+        "sim_seconds_this_run": evaluator.sim_seconds,
+        "resumed": resume,
+        "best_per_generation": result.best_per_generation,
+    }
+    csv_path, prov_path = write_mapping(rows, out, provenance)
+    if curves:
+        plot_convergence(
+            result.best_per_generation,
+            curves,
+            title=f"GA best fitness per generation ({formulation} CPG)",
+        )
+    summary = {
+        "mapping": str(csv_path),
+        "provenance": str(prov_path),
+        "rows": len(rows),
+        "wall_s": wall,
+        "rollouts": evaluator.rollouts,
+        "checkpoint": str(checkpoint),
+    }
+    if as_json:
+        emit_json(summary)
+    else:
+        click.echo(json_module.dumps(summary, indent=1))
