@@ -33,6 +33,8 @@ class CPGConfig:
     ``eps_h``            --      stable state: |1 - H_i| <= eps_h for every leg
     ``eps_theta``        rad     stable state: |wrap(theta_i - theta_1 - k_i)| <= eps_theta
     ``horizon_s``        s       candidates not stable within it are filtered out
+    ``dwell_s``          s       the stable state must hold from T_P for this long
+                                 (0 = the literal "first time it holds")
     ===================  ======  ===================================================
     """
 
@@ -44,6 +46,7 @@ class CPGConfig:
     eps_h: float = 0.05
     eps_theta: float = 0.1
     horizon_s: float = 2.0
+    dwell_s: float = 0.25
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -53,7 +56,7 @@ class CPGConfig:
             value = float(value)
             if not math.isfinite(value):
                 raise ValueError(f"{f.name} must be finite, got {value!r}")
-            if f.name in ("legacy_coupling", "horizon_s"):
+            if f.name in ("legacy_coupling", "horizon_s", "dwell_s"):
                 if value < 0.0:
                     raise ValueError(f"{f.name} must be >= 0, got {value!r}")
             elif value <= 0.0:

@@ -2,9 +2,11 @@
 
 Stable state: every leg within ``|1 - H_i| <= eps_h`` of its cycle and every phase error
 ``|wrap(theta_i - theta_1 - k_i)| <= eps_theta``. T_P is the first time (s) from the
-current oscillator state at which the stable state holds, tested at t = 0 and after
-every integrator step; candidates with no T_P within the horizon get ``inf``, as do
-candidates that diverge (NaN, blow-up).
+current oscillator state at which the stable state holds and then keeps holding for
+``config.dwell_s`` (tested at t = 0 and after every integrator step; with dwell_s = 0
+this is the literal "first time it holds", which for d = 8 often catches a passing
+zero of the phase error, see docs/cpg.md). Candidates with no T_P <= horizon get
+``inf``, as do candidates that diverge (NaN, blow-up).
 
 Backends, chosen by name: ``numpy`` (float64 reference, both formulations) and
 ``numba`` (float32 compiled kernel, see :mod:`cpg.fast`); ``auto`` takes numba where it
@@ -30,6 +32,7 @@ __all__ = [
     "BACKENDS",
     "candidate_scores",
     "convergence_times",
+    "stability_steps",
     "horizon_filter",
     "is_stable",
     "stable_mask",
@@ -57,32 +60,47 @@ def is_stable(state: np.ndarray, params, config: CPGConfig = CPGConfig()) -> boo
 def _numpy_convergence_times(
     z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
 ) -> np.ndarray:
-    steps = int(round(config.horizon_s / config.dt_s))
-    t_p = np.full(len(batch), np.inf)
+    horizon_steps, dwell_steps = stability_steps(config)
+    n = len(batch)
+    t_p = np.full(n, np.inf)
+    entry = np.full(n, -1)  # step at which the current stable streak began, -1 = none
+    active = np.ones(n, dtype=bool)
     with np.errstate(all="ignore"):
-        dead = _diverged(z, batch)
-        done = stable_mask(z, batch, config) & ~dead
-        t_p[done] = 0.0
-        for n in range(1, steps + 1):
-            active = ~(done | dead)
+        for s in range(horizon_steps + dwell_steps + 1):
+            idx = np.flatnonzero(active)
+            sub = OscillatorBatch(
+                a=batch.a[idx],
+                b=batch.b[idx],
+                d=batch.d[idx],
+                k=batch.k[idx],
+                omega=batch.omega[idx],
+            )
+            z_active = z[idx]
+            dead = _diverged(z_active, sub)
+            stable = stable_mask(z_active, sub, config) & ~dead
+            starts = stable & (entry[idx] < 0)
+            entry[idx[starts]] = s
+            entry[idx[~stable]] = -1
+            confirmed = stable & (s - entry[idx] >= dwell_steps)
+            t_p[idx[confirmed]] = entry[idx[confirmed]] * config.dt_s
+            finished = dead | confirmed | (~stable & (s >= horizon_steps))
+            active[idx[finished]] = False
             if not active.any():
                 break
-            sub = OscillatorBatch(
-                a=batch.a[active],
-                b=batch.b[active],
-                d=batch.d[active],
-                k=batch.k[active],
-                omega=batch.omega[active],
-            )
-            z_active = step(z[active], sub, formulation, config, config.dt_s)
-            z[active] = z_active
-            newly_dead = _diverged(z_active, sub)
-            newly_stable = stable_mask(z_active, sub, config) & ~newly_dead
-            idx = np.flatnonzero(active)
-            dead[idx[newly_dead]] = True
-            done[idx[newly_stable]] = True
-            t_p[idx[newly_stable]] = n * config.dt_s
+            keep = ~finished
+            z[idx[keep]] = step(z_active[keep], _rows(sub, keep), formulation, config, config.dt_s)
     return t_p
+
+
+def _rows(batch: OscillatorBatch, mask: np.ndarray) -> OscillatorBatch:
+    return OscillatorBatch(
+        a=batch.a[mask], b=batch.b[mask], d=batch.d[mask], k=batch.k[mask], omega=batch.omega[mask]
+    )
+
+
+def stability_steps(config: CPGConfig) -> tuple[int, int]:
+    """(horizon, dwell) in steps: a stable streak starts by the first, lasts the second."""
+    return int(round(config.horizon_s / config.dt_s)), int(round(config.dwell_s / config.dt_s))
 
 
 def _numba_convergence_times(
@@ -113,7 +131,7 @@ def convergence_times(
     """
     check_formulation(formulation)
     if backend == "auto":
-        backend = "numpy"
+        backend = "numba" if formulation == "proposed" else "numpy"
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {sorted(BACKENDS)} or 'auto', got {backend!r}")
     batch = (

@@ -54,6 +54,7 @@ __all__ = [
     "phase_errors",
     "step",
     "wrap_angle",
+    "wrap_coupling_angle",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -61,7 +62,7 @@ TWO_PI = 2.0 * math.pi
 #: Legacy coupling graph: the ring of hexapod legs 1-2-3-4-5-6-1 (0-based neighbours).
 ADJACENT_LEGS: tuple[tuple[int, int], ...] = tuple(((i - 1) % 6, (i + 1) % 6) for i in range(6))
 
-#: |x/a| or |y/b| beyond this counts as blown up (diverged), as do NaN and inf.
+#: |x/a| + |y/b| beyond this counts as blown up (diverged), as do NaN and inf.
 DIVERGENCE_LIMIT = 1.0e6
 
 
@@ -70,9 +71,25 @@ def wrap_angle(angle):
     return math.pi - np.mod(math.pi - np.asarray(angle, dtype=np.float64), TWO_PI)
 
 
+#: The coupling's wrap cuts at pi + TIE_BREAK_RAD, not at pi: a leg exactly half a period
+#: off its target (common, offsets on the pi/3 grid) always speeds up, whatever the
+#: rounding of its phases, in float64 and float32 alike. See docs/cpg.md.
+TIE_BREAK_RAD = 1.0e-3
+
+
+def wrap_coupling_angle(delta):
+    """Wrap rad to [-pi + TIE_BREAK_RAD, pi + TIE_BREAK_RAD)."""
+    delta = np.asarray(delta, dtype=np.float64)
+    return delta - TWO_PI * np.floor((delta + math.pi - TIE_BREAK_RAD) / TWO_PI)
+
+
 def coupling_factor(delta, gain: float):
-    """Eq. 5: ``M(delta) = exp(gain * wrap(delta))``; > 1 for delta > 0, < 1 for delta < 0."""
-    return np.exp(gain * wrap_angle(delta))
+    """Eq. 5: ``M(delta) = exp(gain * wrap(delta))``; > 1 for delta > 0, < 1 for delta < 0.
+
+    ``delta`` in rad, wrapped to (-pi, pi] with the tie at +-pi resolved towards +pi
+    (:func:`wrap_coupling_angle`).
+    """
+    return np.exp(gain * wrap_coupling_angle(delta))
 
 
 def as_param_array(candidates: np.ndarray | Sequence[GaitParams] | GaitParams) -> np.ndarray:
@@ -200,7 +217,7 @@ def _diverged(z: np.ndarray, batch: OscillatorBatch) -> np.ndarray:
     u = np.abs(z[..., 0] / batch.a)
     v = np.abs(z[..., 1] / batch.b)
     with np.errstate(invalid="ignore"):
-        bad = ~(np.maximum(u, v) <= DIVERGENCE_LIMIT)  # NaN compares False
+        bad = ~(u + v <= DIVERGENCE_LIMIT)  # NaN compares False
     return bad.any(axis=1)
 
 

@@ -1,0 +1,256 @@
+"""Fast path for T_P of the proposed formulation: a float32 numba kernel.
+
+Same equations, step rule, gain cap, stable-state test and divergence rule as the
+float64 reference (:mod:`cpg.dynamics`, :mod:`cpg.convergence`); tested against it.
+What makes it fast:
+
+- one kernel, ``@njit(cache=True, fastmath=..., error_model="numpy")``, candidates in
+  a structure of arrays so that every inner loop runs over candidates and compiles to
+  SIMD code (no division-by-zero checks, no branches: selects);
+- the state in normalised coordinates u = x / a, where Eq. 4 needs few divisions;
+- converged and diverged candidates leave the active set (stream compaction), so the
+  work is the sum of the candidates' T_P, not N x horizon;
+- integer powers for d = 2 and d = 8 (the default domain); candidates with any other
+  d go to the float64 reference;
+- no libm calls in the hot loops: atan2 by a minimax polynomial (error < 1e-5 rad) and
+  exp by a polynomial on x / 32 squared five times (relative error < 1e-5 for |x| < 4).
+
+Only the proposed formulation has a fast path; the legacy one (which the paper's
+controller never filters) runs on the numpy reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from cpg.config import CPGConfig
+from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD, OscillatorBatch
+
+__all__ = ["fast_convergence_times"]
+
+# All of fastmath but "nnan" and "ninf": the divergence test must still see NaN and inf.
+_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+_PI = np.float32(math.pi)
+_HALF_PI = np.float32(math.pi / 2.0)
+_TWO_PI = np.float32(2.0 * math.pi)
+_INV_TWO_PI = np.float32(1.0 / (2.0 * math.pi))
+_CUT = np.float32(math.pi - TIE_BREAK_RAD)
+
+
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, limit, n_horizon,
+            n_dwell, t_out):  # fmt: skip
+    """Integrate the active candidates until stable, diverged or past n_steps.
+
+    The state is kept in normalised coordinates (u, v) = (x / a, y / b), where Eq. 4
+    only depends on rho2 = (a / b)^2 (see _velocity). u, v, rho2, k: (6, N) float32
+    (modified in place); d, omega: (N,) float32, one shape d in {2, 8} for all (is8);
+    t_out (N,) float64 gets the step index at which a stable streak of n_dwell steps
+    began (at most n_horizon), or -1 (diverged / none).
+    """
+    f32 = np.float32
+    n_total = u.shape[1]
+    index = np.arange(n_total)
+    entry = np.full(n_total, -1, dtype=np.int64)
+    theta0 = np.empty(n_total, dtype=np.float32)
+    ok = np.empty(n_total, dtype=np.int8)
+    bad = np.empty(n_total, dtype=np.int8)
+    half_dt = f32(0.5) * dt
+    m_active = n_total
+    for s in range(n_horizon + n_dwell + 1):
+        u0 = u[0]
+        v0 = v[0]
+        for n in range(m_active):  # phase of leg 1 at the start of the step
+            theta0[n] = _phase(u0[n], v0[n], is8)
+            ok[n] = 1
+            bad[n] = 0
+        for i in range(6):
+            ui = u[i]
+            vi = v[i]
+            ki = k[i]
+            r2 = rho2[i]
+            for n in range(m_active):
+                un = ui[n]
+                vn = vi[n]
+                delta = ki[n] + theta0[n] - _phase(un, vn, is8)
+                delta = delta - _TWO_PI * math.floor((delta + _CUT) * _INV_TWO_PI)
+                speed = _exp(gain * delta) * omega[n]
+                du, dv, h = _velocity(un, vn, r2[n], d[n], is8, speed, gamma, dt)
+                good = (abs(f32(1.0) - h) <= eps_h) & (abs(delta) <= eps_theta)
+                ok[n] = ok[n] & np.int8(good)
+                # |u| + |v| propagates NaN and inf (a max would drop a NaN operand)
+                bad[n] = bad[n] | np.int8(not (abs(un) + abs(vn) <= limit))
+                du2, dv2, _ = _velocity(un + half_dt * du, vn + half_dt * dv, r2[n], d[n], is8,
+                                        speed, gamma, dt)  # fmt: skip
+                ui[n] = un + dt * du2
+                vi[n] = vn + dt * dv2
+        # the test saw the state at the start of step s, i.e. at time s * dt
+        kept = 0
+        for n in range(m_active):
+            e = entry[n]
+            if ok[n] and e < 0:
+                e = s
+            if not ok[n]:
+                e = -1
+            if bad[n]:
+                t_out[index[n]] = -1.0
+            elif ok[n] and s - e >= n_dwell:
+                t_out[index[n]] = e
+            elif ok[n] or s < n_horizon:
+                if kept != n:
+                    index[kept] = index[n]
+                    d[kept] = d[n]
+                    omega[kept] = omega[n]
+                    for i in range(6):
+                        u[i, kept] = u[i, n]
+                        v[i, kept] = v[i, n]
+                        rho2[i, kept] = rho2[i, n]
+                        k[i, kept] = k[i, n]
+                entry[kept] = e
+                kept += 1
+        m_active = kept
+        if m_active == 0:
+            break
+
+
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
+def _atan2(y, x):
+    """Four-quadrant arctangent, float32, |error| < 1e-5 rad, branch-free; 0 at (0, 0)."""
+    ax = abs(x)
+    ay = abs(y)
+    mx = max(ax, ay)
+    mn = min(ax, ay)
+    t = mn / max(mx, np.float32(1e-37))
+    s = t * t
+    r = ((np.float32(-0.0464964749) * s + np.float32(0.15931422)) * s
+         - np.float32(0.327622764)) * s * t + t  # fmt: skip
+    r = _HALF_PI - r if ay > ax else r
+    r = _PI - r if x < np.float32(0.0) else r
+    return -r if y < np.float32(0.0) else r
+
+
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
+def _exp(x):
+    """exp(x), float32, relative error < 1e-5 for |x| < 4 (polynomial, 5 squarings)."""
+    t = x * np.float32(1.0 / 32.0)
+    c3 = np.float32(1.0 / 6.0)
+    c4 = np.float32(1.0 / 24.0)
+    c5 = np.float32(1.0 / 120.0)
+    p = np.float32(1.0) + t * (
+        np.float32(1.0) + t * (np.float32(0.5) + t * (c3 + t * (c4 + t * c5)))
+    )
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    return p * p
+
+
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
+def _phase(u, v, is8):
+    """Eq. 2 phase from normalised coordinates: atan2(f_v, -f_u) in (-pi, pi]."""
+    m = max(max(abs(u), abs(v)), np.float32(1e-30))
+    wu = u / m
+    wv = v / m
+    fu8 = wu * wu * wu * abs(wu)
+    fv8 = wv * wv * wv * abs(wv)
+    fu = fu8 if is8 else wu
+    fv = fv8 if is8 else wv
+    return _atan2(fv, -fu)
+
+
+@njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
+def _velocity(u, v, rho2, d, is8, speed, gamma, dt):
+    """Eq. 4 in normalised coordinates: (du/dt, dv/dt) in 1/s and H at (u, v).
+
+    With g = dH/du up to a positive factor, the tangential term is speed * (g_v, -g_u)
+    / |g| and the normal term (dz/dt = ... q / |q|^2, q = (g_u / a, g_v / b) in the
+    reference) becomes (1 - H) |g| (g_u, rho2 g_v) / (g_u^2 + rho2 g_v^2) times the
+    capped gain min(gamma, d / (dt |dH/du|)) / d, written with one division.
+    """
+    f32 = np.float32
+    m_raw = max(abs(u), abs(v))
+    m = max(m_raw, f32(1e-30))
+    inv_m = f32(1.0) / m
+    wu = u * inv_m
+    wv = v * inv_m
+    # integer powers for both shapes, then a select (keeps the loop branch-free)
+    wu2 = wu * wu
+    wv2 = wv * wv
+    wu6 = wu2 * wu2 * wu2
+    wv6 = wv2 * wv2 * wv2
+    m2 = m * m
+    m7 = m2 * m2 * m2 * m
+    gu = wu6 * wu if is8 else wu
+    gv = wv6 * wv if is8 else wv
+    m_pow = m7 if is8 else m  # m^(d - 1)
+    h = m7 * m * (wu6 * wu2 + wv6 * wv2) if is8 else u * u + v * v
+    gv = f32(1.0) if m_raw == f32(0.0) else gv
+    g_norm = math.sqrt(gu * gu + gv * gv)
+    tangential = speed / g_norm
+    denominator = (gu * gu + rho2 * gv * gv) * max(d / gamma, dt * d * m_pow * g_norm)
+    normal = (f32(1.0) - h) * g_norm / denominator
+    return tangential * gv + normal * gu, -tangential * gu + normal * rho2 * gv, h
+
+
+def fast_convergence_times(
+    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
+) -> np.ndarray:
+    """T_P (N,) in s for states z (N, 6, 2) under ``batch`` (proposed formulation only).
+
+    Candidates with d not in {2, 8} are passed to the float64 reference.
+    """
+    if formulation != "proposed":
+        raise ValueError(
+            f"the numba backend implements formulation 'proposed' only, got {formulation!r}"
+        )
+    from cpg.convergence import BACKENDS, stability_steps
+
+    n = len(batch)
+    n_horizon, n_dwell = stability_steps(config)
+    t_p = np.full(n, np.inf)
+    d_values = batch.d[:, 0]
+    f32 = np.float32
+    for value in (2.0, 8.0):
+        rows = np.flatnonzero(d_values == value)
+        if len(rows) == 0:
+            continue
+        steps_out = np.full(len(rows), -1.0)
+        a, b = batch.a[rows], batch.b[rows]
+        with np.errstate(all="ignore"):
+            u, v = z[rows, :, 0] / a, z[rows, :, 1] / b
+        _kernel(
+            np.ascontiguousarray(u.T, dtype=f32),
+            np.ascontiguousarray(v.T, dtype=f32),
+            np.ascontiguousarray(((a / b) ** 2).T, dtype=f32),
+            np.ascontiguousarray(batch.d[rows, 0], dtype=f32),
+            np.ascontiguousarray(batch.omega[rows, 0], dtype=f32),
+            np.ascontiguousarray(batch.k[rows].T, dtype=f32),
+            value == 8.0,
+            f32(config.dt_s),
+            f32(config.gamma),
+            f32(config.coupling_gain),
+            f32(config.eps_h),
+            f32(config.eps_theta),
+            f32(DIVERGENCE_LIMIT),
+            n_horizon,
+            n_dwell,
+            steps_out,
+        )
+        converged = steps_out >= 0.0
+        t_p[rows[converged]] = steps_out[converged] * config.dt_s
+    other = np.flatnonzero((d_values != 2.0) & (d_values != 8.0))
+    if len(other):
+        sub = OscillatorBatch(
+            a=batch.a[other],
+            b=batch.b[other],
+            d=batch.d[other],
+            k=batch.k[other],
+            omega=batch.omega[other],
+        )
+        t_p[other] = BACKENDS["numpy"](z[other].copy(), sub, formulation, config)
+    return t_p
