@@ -132,12 +132,21 @@ def read_spec(path: str | Path) -> dict[str, Any]:
     try:
         text = raw.decode("utf-8")
         if suffix == ".json":
-            return json.loads(text)
+            return json.loads(text, object_pairs_hook=_unique_keys)
         if suffix == ".toml":
             return tomllib.loads(text)
     except (UnicodeDecodeError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
         raise SpecError(f"spec file {path}: not valid {suffix[1:].upper()} ({exc})") from None
     raise SpecError(f"spec file {path}: unknown format {suffix!r} (expected .json or .toml)")
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise SpecError(f"spec: duplicate key {key!r} (e.g. a variable declared twice)")
+        out[key] = value
+    return out
 
 
 def load_graph(

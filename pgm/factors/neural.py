@@ -10,6 +10,7 @@ trained on (context, parameters) data gives.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,17 +36,26 @@ class FactorNetwork(nn.Module):
     | output          | (N, S)            | log-probabilities over the own variable   |
     """
 
-    def __init__(self, num_context: int, num_onehot: int, num_out: int, hidden: Sequence[int]):
+    def __init__(
+        self, num_context: int, num_onehot: int, num_out: int, hidden: Sequence[int], seed: int = 0
+    ):
         super().__init__()
         sizes = [num_context + num_onehot, *hidden, num_out]
         layers: list[nn.Module] = []
         for i in range(len(sizes) - 1):
-            layers.append(nn.Linear(sizes[i], sizes[i + 1], dtype=torch.float32))
+            # Built on the meta device and initialised below from a seeded generator,
+            # so torch's global RNG is never drawn from.
+            with warnings.catch_warnings():
+                # a factor with no inputs has a 0-column first layer (bias only)
+                warnings.filterwarnings("ignore", "Initializing zero-element tensors")
+                layer = nn.Linear(sizes[i], sizes[i + 1], dtype=torch.float32, device="meta")
+            layers.append(layer)
             if i < len(sizes) - 2:
                 layers.append(nn.ReLU())
-        self.mlp = nn.Sequential(*layers)
+        self.mlp = nn.Sequential(*layers).to_empty(device="cpu")
         self.register_buffer("context_shift", torch.zeros(num_context))
         self.register_buffer("context_scale", torch.ones(num_context))
+        _init_(self, seed)
 
     def forward(self, context: torch.Tensor, onehot: torch.Tensor) -> torch.Tensor:
         x = torch.cat(((context - self.context_shift) / self.context_scale, onehot), dim=1)
@@ -131,8 +141,9 @@ class NeuralFactor:
         sizes = tuple(int(s) for s in sizes)
         network = self.network
         if network is None:
-            network = FactorNetwork(len(self.context), sum(sizes[1:]), sizes[0], self.hidden)
-            _init_(network, self.seed)
+            network = FactorNetwork(
+                len(self.context), sum(sizes[1:]), sizes[0], self.hidden, self.seed
+            )
         else:
             expected = FactorNetwork(len(self.context), sum(sizes[1:]), sizes[0], self.hidden)
             check_state(self.name, expected.state_dict(), network.state_dict())

@@ -1,0 +1,64 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pgm import Context, FactorGraph, NeuralFactor, SpecError, TabularFactor, Variable, evaluate
+from pgm.tables import mix_particles
+
+
+@pytest.fixture
+def graph():
+    return FactorGraph(
+        [Variable("a", [0, 1, 2]), Variable("b", [0, 1])],
+        [
+            TabularFactor("ba", ["b", "a"], np.arange(6.0).reshape(2, 3)),
+            NeuralFactor("n", ["a", "b"], context=["E"], hidden=[3], seed=4),
+        ],
+        contexts=["E", "B"],
+    )
+
+
+def test_tables_are_in_broadcast_form(graph):
+    tables = evaluate(graph, {"E": 0.1})
+    assert tables.axes == ((0, 1), (0, 1))
+    # the (b, a) table is transposed to declaration order (a, b)
+    np.testing.assert_array_equal(tables.tables[0], np.arange(6.0).reshape(2, 3).T)
+    assert tables.tables[1].shape == (3, 2)
+
+
+def test_score_sums_the_tables(graph):
+    tables = evaluate(graph, {"E": 0.1})
+    idx = np.array([[2, 1], [0, 0]])
+    got = tables.score(idx)
+    np.testing.assert_allclose(
+        got,
+        [
+            tables.tables[0][2, 1] + tables.tables[1][2, 1],
+            tables.tables[0][0, 0] + tables.tables[1][0, 0],
+        ],
+    )
+
+
+def test_mixing_particles_is_a_weighted_log_sum_exp():
+    t = np.log(np.array([[0.2, 0.8], [0.6, 0.4]]))
+    mixed = mix_particles(t, np.array([0.25, 0.75]))
+    np.testing.assert_allclose(np.exp(mixed), [0.25 * 0.2 + 0.75 * 0.6, 0.25 * 0.8 + 0.75 * 0.4])
+
+
+@pytest.mark.parametrize(
+    ("context", "match"),
+    [
+        ({"E": 0.1, "Z": 1.0}, "context 'Z' is not declared"),
+        ({"B": 0.1}, r"no value given for \['E'\]"),
+    ],
+    ids=["undeclared", "missing"],
+)
+def test_context_must_match_the_graph(graph, context, match):
+    with pytest.raises(SpecError, match=match):
+        evaluate(graph, context)
+
+
+def test_unused_contexts_may_be_left_out(graph):
+    # B is declared but no factor reads it
+    evaluate(graph, Context.point({"E": 0.0}))
