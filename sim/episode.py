@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -91,6 +91,8 @@ class EpisodeConfig:
     perception_noise_m    std of ground-truth noise on E              0 m
     lookahead_m           pure pursuit lookahead                      1.0 m
     goal_tolerance_m      success radius around the path's end        0.3 m
+    start_position_std_m  seeded start offset (std, each of x, y)     0.02 m
+    start_yaw_std_rad     seeded start heading offset (std)           0.035 rad (2 deg)
     stuck_window_s        stuck if the base moved less than           10 s
     stuck_distance_m      this far in the last stuck_window_s         0.1 m
     trajectory_rate_hz    base pose recording rate (>= 10)            20 Hz
@@ -112,6 +114,8 @@ class EpisodeConfig:
     perception_noise_m: float = 0.0
     lookahead_m: float = 1.0
     goal_tolerance_m: float = 0.3
+    start_position_std_m: float = 0.02
+    start_yaw_std_rad: float = 0.035
     stuck_window_s: float = 10.0
     stuck_distance_m: float = 0.1
     trajectory_rate_hz: float = 20.0
@@ -135,6 +139,8 @@ class EpisodeConfig:
             raise ValueError("EpisodeConfig.trajectory_rate_hz must be >= 10 Hz")
         if not int(self.control_period_steps) >= 1:
             raise ValueError("EpisodeConfig.control_period_steps must be >= 1")
+        if not (self.start_position_std_m >= 0 and self.start_yaw_std_rad >= 0):
+            raise ValueError("EpisodeConfig.start_position_std_m/start_yaw_std_rad must be >= 0")
         if not self.perception_noise_m >= 0:
             raise ValueError("EpisodeConfig.perception_noise_m must be >= 0")
 
@@ -380,8 +386,16 @@ def _make_perception(config: EpisodeConfig, terrain):
     )
 
 
-def run_episode(config: EpisodeConfig) -> EpisodeResult:
-    """Run one path-following episode; never raises for a failed run (see module doc)."""
+def run_episode(
+    config: EpisodeConfig,
+    on_frame: Callable[[Any, int, float], None] | None = None,
+    frame_rate_hz: float = 10.0,
+) -> EpisodeResult:
+    """Run one path-following episode; never raises for a failed run (see module doc).
+
+    ``on_frame(client, robot_id, t)`` (optional, e.g. :mod:`sim.render`) is called at t = 0
+    and then at ``frame_rate_hz`` (rounded to a multiple of the trajectory period).
+    """
     from sim.controllers import Observation, Plan, make_controller
     from sim.paths import crosstrack_samples, reached_end
     from sim.pursuit import PurePursuit, PurePursuitConfig
@@ -405,8 +419,12 @@ def run_episode(config: EpisodeConfig) -> EpisodeResult:
     failure: str | None = "time_limit"
     success = False
     timing = {"controller_s": 0.0, "perception_s": 0.0, "convergence_s": 0.0}
-    xy0 = np.asarray(path.xy[0], dtype=float)
-    yaw0 = path.start_heading()
+    # repeats differ on flat ground too: a seeded start offset (physics is deterministic)
+    start_rng = np.random.default_rng(_derived_seed(config.seed, 3))
+    xy0 = np.asarray(path.xy[0], dtype=float) + start_rng.normal(
+        0.0, config.start_position_std_m, 2
+    )
+    yaw0 = path.start_heading() + float(start_rng.normal(0.0, config.start_yaw_std_rad))
 
     controller = None
 
@@ -462,8 +480,11 @@ def run_episode(config: EpisodeConfig) -> EpisodeResult:
         replan_every = max(1, int(round(config.replan_period_s / dt)))
         total = int(round(config.time_limit_s / dt))
         stuck_rows = max(1, int(round(config.stuck_window_s * config.trajectory_rate_hz)))
+        frame_every = max(1, int(round(1.0 / (frame_rate_hz * dt * record_every)))) * record_every
         position, rpy = _pose(run.client, body)
         rows.append((0.0, position[0], position[1], rpy[2]))
+        if on_frame is not None:
+            on_frame(run.client, body, 0.0)
         done = 0
         while done < total:
             next_record = (done // record_every + 1) * record_every
@@ -477,6 +498,8 @@ def run_episode(config: EpisodeConfig) -> EpisodeResult:
                     failure = "nan_state"
                     break
                 rows.append((done * dt, position[0], position[1], rpy[2]))
+                if on_frame is not None and done % frame_every == 0:
+                    on_frame(run.client, body, done * dt)
                 if _tipped(rpy):
                     failure = "tipped_over"
                     break
