@@ -1,0 +1,346 @@
+"""``gaitgraph infer``, ``compare-backends`` and ``plot graph`` (SPEC §8), run in-process."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitgraph.cli import main
+
+TABLE_SPEC = {
+    "variables": {"a": [0, 1, 2], "b": [10, 20]},
+    "contexts": [],
+    "factors": [
+        {
+            "name": "fa",
+            "scope": ["a"],
+            "context": [],
+            "kind": "table",
+            "log_potential": [0.0, 2.0, 1.0],
+        },
+        {
+            "name": "fab",
+            "scope": ["a", "b"],
+            "context": [],
+            "kind": "table",
+            "log_potential": [[0.0, 0.5], [0.0, -3.0], [1.5, 0.0]],
+        },
+    ],
+}
+NEURAL_SPEC = {
+    "variables": {"x": [1, 2, 3], "y": [0.5, 1.5]},
+    "contexts": ["E"],
+    "factors": [
+        {"name": "nx", "scope": ["x"], "context": ["E"], "kind": "neural", "hidden": [4]},
+        {
+            "name": "ty",
+            "scope": ["y", "x"],
+            "context": [],
+            "kind": "table",
+            "log_potential": [[0.0, 1.0, 0.0], [1.0, 0.0, 2.0]],
+        },
+    ],
+}
+
+
+def run(argv, capsys):
+    try:
+        main(argv)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _write(tmp_path: Path, spec, name="g.json") -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(spec))
+    return path
+
+
+@pytest.fixture
+def models_present() -> bool:
+    import importlib.util
+
+    spec = importlib.util.find_spec("training")
+    root = Path(next(iter(spec.submodule_search_locations))) if spec else None
+    return bool(root and (root / "data" / "models" / "fig5.json").is_file())
+
+
+@pytest.mark.parametrize("backend", ["enumerate", "exact", "beam", "sample", "pyro"])
+def test_infer_on_a_table_spec(tmp_path, capsys, backend):
+    path = _write(tmp_path, TABLE_SPEC)
+    code, out, _ = run(
+        ["infer", "--graph", str(path), "--backend", backend, "--top-k", "2", "--json"], capsys
+    )
+    assert code == 0
+    result = json.loads(out)
+    assert set(result) == {"backend", "candidates", "elapsed_ms"}
+    assert result["backend"] == backend and result["elapsed_ms"] > 0
+    best = result["candidates"][0]
+    assert best["assignment"] == {"a": 2, "b": 10}
+    assert best["log_potential"] == pytest.approx(2.5)
+    assert sum(c["prob"] for c in result["candidates"]) == pytest.approx(1.0)
+
+
+def test_infer_reads_toml_and_prints_a_table(tmp_path, capsys):
+    from pgm import graph_from_spec, save_graph
+
+    save_graph(graph_from_spec(TABLE_SPEC), tmp_path / "g.toml")
+    code, out, _ = run(["infer", "--graph", str(tmp_path / "g.toml"), "--top-k", "3"], capsys)
+    assert code == 0
+    lines = out.strip().splitlines()
+    assert lines[0].startswith("backend exact: 3 candidates")
+    assert lines[2].split()[:2] == ["1", "2.5000"]
+
+
+def test_infer_fig5_top16(capsys, models_present):
+    code, out, err = run(
+        [
+            "infer",
+            "--graph",
+            "fig5",
+            "--backend",
+            "exact",
+            "--top-k",
+            "16",
+            "--context",
+            "E=0.03",
+            "--context",
+            "B=0.4",
+            "--json",
+        ],
+        capsys,
+    )
+    assert code == 0
+    cands = json.loads(out)["candidates"]
+    assert len(cands) == 16
+    lps = [c["log_potential"] for c in cands]
+    assert lps == sorted(lps, reverse=True)
+    assert set(cands[0]["assignment"]) == {"d", "k2", "k3", "k4", "k5", "k6", "a1", "a2", "b", "h"}
+    assert cands[0]["assignment"]["d"] in (2.0, 8.0)
+    if models_present:
+        assert "no trained weights" not in err
+    else:
+        assert "no trained weights for 'fig5'" in err
+
+
+def test_infer_particles_match_the_library(tmp_path, capsys):
+    from pgm import Context, graph_from_spec, infer, load_graph, save_graph
+
+    save_graph(graph_from_spec(NEURAL_SPEC), tmp_path / "n.json")
+    code, out, _ = run(
+        [
+            "infer",
+            "--graph",
+            str(tmp_path / "n.json"),
+            "--top-k",
+            "6",
+            "--context",
+            "E=0.0,0.5",
+            "--particle-weights",
+            "1,3",
+            "--json",
+        ],
+        capsys,
+    )
+    assert code == 0
+    got = [c["log_potential"] for c in json.loads(out)["candidates"]]
+    want = infer(load_graph(tmp_path / "n.json"), Context.particles({"E": [0, 0.5]}, [1, 3]), 6)
+    np.testing.assert_allclose(got, want.log_potentials)
+
+
+def _bad_specs():
+    out = {}
+
+    def edit(fn):
+        spec = copy.deepcopy(TABLE_SPEC)
+        fn(spec)
+        return spec
+
+    out["unknown-variable"] = edit(lambda s: s["factors"][1].update(scope=["a", "zz"]))
+    out["wrong-shape"] = edit(lambda s: s["factors"][0].update(log_potential=[0.0, 1.0]))
+    out["duplicate-factor"] = edit(lambda s: s["factors"][1].update(name="fa"))
+    out["undeclared-context"] = edit(
+        lambda s: s["factors"].append(
+            {"name": "n", "scope": ["a"], "context": ["E"], "kind": "neural"}
+        )
+    )
+    out["nan"] = edit(lambda s: s["factors"][0].update(log_potential=[0.0, math.nan, 1.0]))
+    return out
+
+
+BAD = _bad_specs()
+
+
+@pytest.mark.parametrize("name", list(BAD))
+def test_bad_spec_exits_2_with_one_line(tmp_path, capsys, name):
+    path = _write(tmp_path, BAD[name])
+    code, out, err = run(["infer", "--graph", str(path), "--json"], capsys)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and err.startswith("gaitgraph: error: ")
+    assert "Traceback" not in err
+
+
+def test_duplicate_variable_spec_exits_2(tmp_path, capsys):
+    path = tmp_path / "dup.json"
+    path.write_text('{"variables": {"a": [1], "a": [2]}, "factors": []}')
+    code, _, err = run(["infer", "--graph", str(path)], capsys)
+    assert code == 2 and "duplicate key 'a'" in err and len(err.splitlines()) == 1
+
+
+def test_truncated_spec_exits_2(tmp_path, capsys):
+    text = json.dumps(TABLE_SPEC)
+    path = tmp_path / "cut.json"
+    path.write_text(text[: len(text) // 2])
+    code, _, err = run(["infer", "--graph", str(path)], capsys)
+    assert code == 2 and "not valid JSON" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("damage", ["truncate", "corrupt", "delete"])
+def test_bad_weights_exit_2(tmp_path, capsys, damage):
+    from pgm import graph_from_spec, save_graph
+
+    save_graph(graph_from_spec(NEURAL_SPEC), tmp_path / "n.json")
+    weights = tmp_path / "n.safetensors"
+    data = weights.read_bytes()
+    if damage == "truncate":
+        weights.write_bytes(data[: len(data) - 7])
+    elif damage == "corrupt":
+        weights.write_bytes(data[:8] + b"\xff" * 16 + data[24:])
+    else:
+        weights.unlink()
+    code, _, err = run(["infer", "--graph", str(tmp_path / "n.json"), "--context", "E=0.1"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "weights file" in err
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--backend", "nonsense"], "known backends: beam, enumerate, exact, pyro, sample"),
+        (["--context", "Z=1"], "context 'Z' is not declared"),
+        (["--context", "E"], "expected NAME=VALUE"),
+        (["--context", "E=abc"], "is not a number"),
+        (["--backend", "beam", "--option", "depth=2"], "has no option 'depth'"),
+        (["--backend", "enumerate", "--option", "limit=3"], "above its limit of 3"),
+    ],
+    ids=[
+        "unknown-backend",
+        "undeclared-context",
+        "no-equals",
+        "not-a-number",
+        "bad-option",
+        "too-large",
+    ],
+)
+def test_user_mistakes_exit_2(tmp_path, capsys, extra, match):
+    path = _write(tmp_path, TABLE_SPEC)
+    code, _, err = run(["infer", "--graph", str(path), *extra], capsys)
+    assert code == 2 and match in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_graph_file_exits_2(capsys):
+    code, _, err = run(["infer", "--graph", "no/such/file.json"], capsys)
+    assert code == 2 and "neither a preset" in err
+
+
+def test_compare_backends_on_a_spec(tmp_path, capsys):
+    path = _write(tmp_path, NEURAL_SPEC)
+    from pgm import graph_from_spec, save_graph
+
+    save_graph(graph_from_spec(NEURAL_SPEC), path)
+    code, out, _ = run(
+        [
+            "compare-backends",
+            "--graph",
+            str(path),
+            "--contexts",
+            "5",
+            "--top-k",
+            "3",
+            "--seed",
+            "1",
+            "--json",
+        ],
+        capsys,
+    )
+    assert code == 0
+    result = json.loads(out)
+    rows = {r["backend"]: r for r in result["backends"]}
+    assert set(rows) == {"exact", "enumerate", "beam", "sample", "pyro"}
+    for name in ("exact", "enumerate", "beam", "sample"):  # 6 states: all exact here
+        assert rows[name]["top1_agreement"] == 1.0 and rows[name]["topk_overlap"] == 1.0
+    assert rows["pyro"]["top1_agreement"] == 1.0
+    assert all(r["median_ms"] > 0 for r in rows.values())
+
+
+def test_compare_backends_reports_a_backend_that_cannot_serve(capsys):
+    code, out, _ = run(
+        [
+            "compare-backends",
+            "--graph",
+            "fig5",
+            "--backends",
+            "exact,beam,enumerate",
+            "--contexts",
+            "3",
+            "--option",
+            "enumerate.limit=1000",
+            "--option",
+            "beam.width=4",
+        ],
+        capsys,
+    )
+    assert code == 0
+    lines = {line.split()[0]: line for line in out.splitlines()[2:]}
+    assert "cannot serve" in lines["enumerate"] and "6220800 states" in lines["enumerate"]
+    assert float(lines["exact"].split()[1]) == 1.0
+
+
+@pytest.mark.parametrize("how", ["png", "dot-suffix", "dot-option"])
+def test_plot_graph(tmp_path, capsys, how):
+    if how == "png":
+        args, target = ["--out", str(tmp_path / "g.png")], tmp_path / "g.png"
+    elif how == "dot-suffix":
+        args, target = ["--out", str(tmp_path / "g.dot")], tmp_path / "g.dot"
+    else:
+        args, target = ["--dot", str(tmp_path / "x.gv")], tmp_path / "x.gv"
+    code, out, _ = run(["plot", "graph", "--graph", "fig5", *args], capsys)
+    assert code == 0 and f"wrote {target}" in out
+    data = target.read_bytes()
+    if how == "png":
+        assert data[:4] == b"\x89PNG"
+    else:
+        assert b'"fac:k3" -- "var:k2";' in data
+
+
+def test_plot_graph_of_a_neural_spec_needs_no_weights(tmp_path, capsys):
+    path = _write(tmp_path, NEURAL_SPEC)
+    code, _, _ = run(
+        ["plot", "graph", "--graph", str(path), "--out", str(tmp_path / "n.png")], capsys
+    )
+    assert code == 0 and (tmp_path / "n.png").is_file()
+
+
+def test_console_script_end_to_end(tmp_path):
+    path = _write(tmp_path, TABLE_SPEC)
+    exe = Path(sys.executable).with_name("gaitgraph")
+    done = subprocess.run(
+        [str(exe), "infer", "--graph", str(path), "--backend", "nonsense"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    known = "beam, enumerate, exact, pyro, sample"
+    assert done.stderr.strip().splitlines() == [
+        f"gaitgraph: error: unknown backend 'nonsense'; known backends: {known}"
+    ]
