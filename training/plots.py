@@ -51,6 +51,7 @@ def plot_field(curvature: float, out_file: str | Path, extent_m: float | None = 
     ax.set_title(f"Eq. 7 field, c = {c:g} 1/m")
     ax.legend(loc="upper right")
     out = Path(out_file)
+    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
@@ -70,6 +71,7 @@ def plot_convergence(
     if 0 < len(curves) <= 12:
         ax.legend(fontsize=7)
     out = Path(out_file)
+    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
