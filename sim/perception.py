@@ -2,8 +2,10 @@
 
 Pipeline (SPEC §6.3): a forward-facing depth camera on the chassis, rendered with
 PyBullet's TinyRenderer (headless) -> metric depth -> world points (the robot's own
-pixels dropped with the segmentation mask) -> a 2.5D heightmap in the robot's frame ->
-E. ``GroundTruthPerception`` computes the same E from the terrain's obstacle list.
+pixels dropped with the segmentation mask, and points on steep faces dropped so only
+ground and obstacle tops remain) -> a 2.5D heightmap in the robot's frame -> E.
+``GroundTruthPerception`` computes the same E from the terrain's obstacle list. Camera
+model, choices and measured accuracy and cost: docs/sim_perception.md.
 
 **What E is** (the paper: "average obstacle height for obstacles within 0.5 m of the
 robot"; heights above 0.3 m are walls). Both estimators rasterise the terrain height onto
