@@ -401,7 +401,8 @@ def plot_paths(results, path_text, path_file, controller, terrain, out_file, as_
         names = sorted({str(r.get("path")) for r in records})
         if len(names) != 1:
             raise UserError(
-                f"give --paths (or --path-file) to pick one path; the results hold {names or 'none'}"
+                "give --paths (or --path-file) to pick one path; "
+                f"the results hold {names or 'none'}"
             )
         paths = [Path(names[0], np.asarray(records[0]["path_xy"], dtype=float))]
     trajectories = [np.asarray(r["trajectory"], dtype=float) for r in records]

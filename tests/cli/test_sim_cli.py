@@ -1,0 +1,98 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+_SPEC_KEYS = {
+    "controller", "path", "terrain", "seed", "success", "failure_reason",
+    "crosstrack_mean_m", "path_xy", "trajectory", "replans",
+}  # fmt: skip
+
+
+def _gaitgraph(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "gaitgraph.cli", *args], capture_output=True, text=True, timeout=180
+    )
+
+
+@pytest.fixture(scope="module")
+def short_results(tmp_path_factory):
+    root = tmp_path_factory.mktemp("evaluate")
+    config = root / "short.toml"
+    config.write_text("[evaluate]\ntime_limit_s = 3.0\nexecutor = 'serial'\n")
+    out = root / "res"
+    r = _gaitgraph(
+        "evaluate", "--config", str(config), "--controllers", "baseline", "--paths", "1,2",
+        "--terrains", "flat,nonflat", "--repeats", "1", "--seed", "5", "--out", str(out), "--json",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return out, json.loads(r.stdout)
+
+
+def test_evaluate_writes_spec_episodes_jsonl(short_results):
+    out, summary = short_results
+    assert summary["out"] == str(out)
+    assert [(c["path"], c["terrain"]) for c in summary["cells"]] == [
+        ("1", "flat"), ("1", "nonflat"), ("2", "flat"), ("2", "nonflat"),
+    ]  # fmt: skip
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 4
+    for line in lines:
+        record = json.loads(line)
+        assert set(record) == _SPEC_KEYS
+        assert record["failure_reason"] == "time_limit"
+        assert len(record["trajectory"]) >= 30  # >= 10 Hz over 3 s
+        assert all(len(row) == 4 for row in record["trajectory"])
+        assert {"t", "E", "B", "params", "T_P"} == set(record["replans"][0])
+    for cell in summary["cells"]:
+        assert cell["episodes"] == 1 and cell["success_rate"] == 0.0
+
+
+def test_plot_paths_draws_the_results(short_results, tmp_path):
+    out, _ = short_results
+    png = tmp_path / "p.png"
+    r = _gaitgraph("plot", "paths", "--results", str(out), "--paths", "2", "--out", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_render_writes_a_gif(tmp_path):
+    gif = tmp_path / "walk.gif"
+    r = _gaitgraph(
+        "render", "--controller", "baseline", "--paths", "1", "--terrain", "nonflat",
+        "--time-limit", "1.0", "--out", str(gif), "--json",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert gif.read_bytes()[:3] == b"GIF"
+    assert json.loads(r.stdout)["sim_s"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "args, word",
+    [
+        (["evaluate", "--path-file", "{one}", "--terrains", "flat"], "2 points"),
+        (["evaluate", "--controllers", "pid"], "pid"),
+        (["evaluate", "--paths", "7"], "--paths"),
+        (["evaluate", "--terrains", "mud"], "--terrains"),
+        (["evaluate", "--repeats", "0"], "--repeats"),
+        (["evaluate", "--ray-address", "auto"], "--executor ray"),
+        (["render", "--out", "walk.png"], "--out"),
+    ],
+    ids=["one-point-path", "controller", "path", "terrain", "repeats", "ray-address", "render-out"],
+)
+def test_bad_inputs_exit_2_with_one_line(tmp_path, args, word):
+    one = tmp_path / "one.csv"
+    one.write_text("x,y\n0,0\n")
+    args = [a.replace("{one}", str(one)) for a in args]
+    r = (
+        _gaitgraph(*args, "--out", str(tmp_path / "o"))
+        if args[0] == "evaluate"
+        else _gaitgraph(*args)
+    )
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert word in r.stderr
