@@ -56,16 +56,20 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
     n_total = u.shape[1]
     index = np.arange(n_total)
     entry = np.full(n_total, -1, dtype=np.int64)
-    theta0 = np.empty(n_total, dtype=np.float32)
+    theta = np.empty((6, n_total), dtype=np.float32)
     ok = np.empty(n_total, dtype=np.int8)
     bad = np.empty(n_total, dtype=np.int8)
     half_dt = f32(0.5) * dt
     m_active = n_total
     for s in range(n_horizon + n_dwell + 1):
-        u0 = u[0]
-        v0 = v[0]
-        for n in range(m_active):  # phase of leg 1 at the start of the step
-            theta0[n] = _phase(u0[n], v0[n], is8)
+        for i in range(6):  # phases at the start of the step
+            ui = u[i]
+            vi = v[i]
+            th = theta[i]
+            for n in range(m_active):
+                th[n] = _phase(ui[n], vi[n], is8)
+        theta0 = theta[0]
+        for n in range(m_active):
             ok[n] = 1
             bad[n] = 0
         for i in range(6):
@@ -73,10 +77,11 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
             vi = v[i]
             ki = k[i]
             r2 = rho2[i]
+            th = theta[i]
             for n in range(m_active):
                 un = ui[n]
                 vn = vi[n]
-                delta = ki[n] + theta0[n] - _phase(un, vn, is8)
+                delta = ki[n] + theta0[n] - th[n]
                 delta = delta - _TWO_PI * math.floor((delta + _CUT) * _INV_TWO_PI)
                 speed = _exp(gain * delta) * omega[n]
                 du, dv, h = _velocity(un, vn, r2[n], d[n], is8, speed, gamma, dt)
@@ -152,14 +157,12 @@ def _exp(x):
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
 def _phase(u, v, is8):
-    """Eq. 2 phase from normalised coordinates: atan2(f_v, -f_u) in (-pi, pi]."""
-    m = max(max(abs(u), abs(v)), np.float32(1e-30))
-    wu = u / m
-    wv = v / m
-    fu8 = wu * wu * wu * abs(wu)
-    fv8 = wv * wv * wv * abs(wv)
-    fu = fu8 if is8 else wu
-    fv = fv8 if is8 else wv
+    """Eq. 2 phase from normalised coordinates: atan2(f_v, -f_u) in (-pi, pi].
+
+    The common factor r^(-d/2) of f cancels in atan2.
+    """
+    fu = u * u * u * abs(u) if is8 else u
+    fv = v * v * v * abs(v) if is8 else v
     return _atan2(fv, -fu)
 
 
@@ -173,26 +176,23 @@ def _velocity(u, v, rho2, d, is8, speed, gamma, dt):
     capped gain min(gamma, d / (dt |dH/du|)) / d, written with one division.
     """
     f32 = np.float32
-    m_raw = max(abs(u), abs(v))
-    m = max(m_raw, f32(1e-30))
-    inv_m = f32(1.0) / m
-    wu = u * inv_m
-    wv = v * inv_m
     # integer powers for both shapes, then a select (keeps the loop branch-free)
-    wu2 = wu * wu
-    wv2 = wv * wv
-    wu6 = wu2 * wu2 * wu2
-    wv6 = wv2 * wv2 * wv2
-    m2 = m * m
-    m7 = m2 * m2 * m2 * m
-    gu = wu6 * wu if is8 else wu
-    gv = wv6 * wv if is8 else wv
-    m_pow = m7 if is8 else m  # m^(d - 1)
-    h = m7 * m * (wu6 * wu2 + wv6 * wv2) if is8 else u * u + v * v
-    gv = f32(1.0) if m_raw == f32(0.0) else gv
-    g_norm = math.sqrt(gu * gu + gv * gv)
-    tangential = speed / g_norm
-    denominator = (gu * gu + rho2 * gv * gv) * max(d / gamma, dt * d * m_pow * g_norm)
+    u2 = u * u
+    v2 = v * v
+    u6 = u2 * u2 * u2
+    v6 = v2 * v2 * v2
+    gu = u6 * u if is8 else u  # dH/du / d
+    gv = v6 * v if is8 else v
+    h = u6 * u2 + v6 * v2 if is8 else u2 + v2
+    gg = gu * gu + gv * gv
+    # at the origin (or so close that u^7 underflows) lift off along +v, as the reference
+    origin = gg < f32(1e-37)
+    gv = f32(1.0) if origin else gv
+    gg = f32(1.0) if origin else gg
+    inv_norm = f32(1.0) / math.sqrt(gg)
+    g_norm = gg * inv_norm
+    tangential = speed * inv_norm
+    denominator = (gu * gu + rho2 * gv * gv) * max(d / gamma, dt * d * g_norm)
     normal = (f32(1.0) - h) * g_norm / denominator
     return tangential * gv + normal * gu, -tangential * gu + normal * rho2 * gv, h
 

@@ -120,11 +120,11 @@ def point_at_phase(theta, a, b, d, r=1.0) -> np.ndarray:
     return np.stack(np.broadcast_arrays(x, y), axis=-1)
 
 
-def unit_perimeter(d: float, samples: int = 20_000) -> float:
+def unit_perimeter(d: float, samples: int = 4096) -> float:
     """Perimeter (--) of the unit super-ellipse ``|u|^d + |v|^d = 1``.
 
     A polyline through points spaced evenly in polar angle (smooth in the angle for any
-    d >= 1); relative error below 1e-8 at the default sample count.
+    d >= 1); relative error below 1e-7 at the default sample count.
     """
     psi = np.linspace(0.0, math.pi / 2.0, samples + 1)
     c, s = np.cos(psi), np.sin(psi)
