@@ -202,26 +202,32 @@ class FactorGraph:
         return tuple(order)
 
     def _max_cardinality_order(self) -> tuple[int, ...]:
-        """Order in which beam search assigns variables: maximum-cardinality search.
+        """Order in which beam search assigns variables (a maximum-cardinality search).
 
-        The next variable is the one with most already-assigned neighbours (ties: more
-        neighbours overall, then declaration order), so factors become complete, and
-        thus scored, as early as possible. Components follow one another.
+        Connected components go largest first (the small independent ones, expanded
+        last, cannot crowd the beam while the large one is being searched). Within a
+        component the next variable is the one that completes the most factors (so
+        partial scores count as many factors as possible), then the one with most
+        already-assigned neighbours, then declaration order.
         """
         g = self.interaction_graph()
+        scopes = [set(a) for a in self._scope_axes]
+        components = sorted(
+            (sorted(c) for c in nx.connected_components(g)), key=lambda c: (-len(c), c[0])
+        )
         done: list[int] = []
-        seen: set[int] = set()
-        while len(done) < len(self._variables):
-            best = max(
-                (v for v in g.nodes if v not in seen),
-                key=lambda v: (
-                    sum(1 for u in g.neighbors(v) if u in seen),
-                    g.degree(v),
-                    -v,
-                ),
-            )
-            done.append(best)
-            seen.add(best)
+        for component in components:
+            seen: set[int] = set()
+            while len(seen) < len(component):
+
+                def key(v: int, seen: set[int] = seen) -> tuple[int, int, int]:
+                    inside = seen | {v}
+                    completes = sum(1 for s in scopes if v in s and s <= inside)
+                    return (completes, sum(1 for u in g.neighbors(v) if u in seen), -v)
+
+                best = max((v for v in component if v not in seen), key=key)
+                done.append(best)
+                seen.add(best)
         return tuple(done)
 
     # -- assignments -----------------------------------------------------------------

@@ -1,0 +1,120 @@
+"""pgm on the Fig. 5 preset with the default domains (6,220,800 joint states).
+
+Prints median latencies (ms, one thread) over random contexts E ~ U[0, 0.1] m,
+B ~ U[-1, 1] 1/m (seeded) of: one evaluation of all factor networks, exact top-1 and
+top-16 search, beam widths 4/16/64 with top-1 agreement against exact, pyro MAP, and the
+whole step (networks + exact top-16 search). The networks are the untrained seed-0
+initialisation unless trained weights ship in training/data/models/fig5.*.
+Run: .venv/bin/python benchmarks/bench_pgm.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+import pgm
+from cpg import DEFAULT_DOMAINS
+from gaitgraph.commands.pgm_commands import load_cli_graph
+
+NUM_CONTEXTS = 200
+NUM_PYRO = 40
+GOALS = {"exact top-16 search": 1.0, "whole step: networks + exact top-16": 2.0}
+
+
+def _median_ms(fn, items) -> float:
+    fn(items[0])  # warm-up
+    times = []
+    for item in items:
+        t0 = time.perf_counter()
+        fn(item)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e3)
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    graph = load_cli_graph("fig5", None)
+    assert graph.joint_size == int(np.prod([len(v) for k, v in DEFAULT_DOMAINS.items()]))
+    rng = np.random.default_rng(0)
+    contexts = [
+        pgm.Context.point({"E": float(rng.uniform(0, 0.1)), "B": float(rng.uniform(-1, 1))})
+        for _ in range(NUM_CONTEXTS)
+    ]
+    print(f"fig5 preset: {graph}")
+    tables = [pgm.evaluate(graph, c) for c in contexts]
+    exact = pgm.make_backend("exact")
+    rows = []
+    rows.append(
+        (
+            "all factor networks, one evaluation",
+            _median_ms(lambda c: pgm.evaluate(graph, c), contexts),
+        )
+    )
+    ref1 = [pgm.search(exact, graph, t, 1) for t in tables]
+    ref16 = [pgm.search(exact, graph, t, 16) for t in tables]
+    rows.append(
+        ("exact top-1 search", _median_ms(lambda t: pgm.search(exact, graph, t, 1), tables))
+    )
+    rows.append(
+        ("exact top-16 search", _median_ms(lambda t: pgm.search(exact, graph, t, 16), tables))
+    )
+    rows.append(
+        (
+            "whole step: networks + exact top-16",
+            _median_ms(lambda c: pgm.infer(graph, c, 16, exact), contexts),
+        )
+    )
+    agreement: dict[str, float] = {}
+    regret: dict[str, float] = {}
+    for width in (4, 16, 64):
+        beam = pgm.make_backend("beam", width=width)
+        rows.append(
+            (
+                f"beam width {width} search",
+                _median_ms(lambda t, be=beam: pgm.search(be, graph, t, 1), tables),
+            )
+        )
+        found = [pgm.search(beam, graph, t, 1) for t in tables]
+        hits = [np.array_equal(f.indices[0], r.indices[0]) for f, r in zip(found, ref1)]
+        gaps = [r.log_potentials[0] - f.log_potentials[0] for f, r in zip(found, ref1)]
+        agreement[f"beam width {width}"] = float(np.mean(hits))
+        regret[f"beam width {width}"] = float(np.mean(gaps))
+    pyro_be = pgm.make_backend("pyro")
+    rows.append(
+        (
+            "pyro MAP search",
+            _median_ms(lambda t: pgm.search(pyro_be, graph, t, 1), tables[:NUM_PYRO]),
+        )
+    )
+    agreement["pyro MAP"] = float(
+        np.mean(
+            [
+                np.array_equal(pgm.search(pyro_be, graph, t, 1).indices[0], r.indices[0])
+                for t, r in zip(tables[:NUM_PYRO], ref1)
+            ]
+        )
+    )
+    print(f"median latency over {NUM_CONTEXTS} contexts ({NUM_PYRO} for pyro), one thread:")
+    for name, ms in rows:
+        goal = f"   (goal <= {GOALS[name]} ms)" if name in GOALS else ""
+        print(f"  {name:<36} {ms:8.3f} ms{goal}")
+    print(f"top-1 agreement with exact ({NUM_CONTEXTS} contexts; {NUM_PYRO} for pyro):")
+    for name, frac in agreement.items():
+        goal = "   (goal >= 99%)" if name == "beam width 16" else ""
+        gap = f"   mean top-1 regret {regret[name]:.2e} nats" if name in regret else ""
+        print(f"  {name:<36} {100 * frac:7.1f} %{goal}{gap}")
+    largest = ref16[0].stats["largest_table"]
+    print(f"exact top-16 largest intermediate table: {largest} entries (joint: {graph.joint_size})")
+    enum = pgm.make_backend("enumerate")
+    same = all(
+        np.array_equal(pgm.search(enum, graph, t, 16).indices, r.indices)
+        for t, r in zip(tables[:3], ref16)
+    )
+    print(f"exact top-16 == enumerate top-16 on 3 contexts: {same}")
+
+
+if __name__ == "__main__":
+    main()
