@@ -107,6 +107,13 @@ class GaitDriver:
         self._kp = [motor.position_gain] * 18
         self._kd = [motor.velocity_gain] * 18
         self._position_control = client.POSITION_CONTROL
+        # the module functions with this client's id skip BulletClient's per-call wrapper
+        # (a measurable share of a 1/240 s step); it is still this one client
+        import pybullet
+
+        self._cid = client._client
+        self._set_motors = pybullet.setJointMotorControlArray
+        self._contacts = pybullet.getContactPoints
 
     def joint_targets(self) -> np.ndarray:
         """(18,) joint targets of the current CPG state, rad (a view, overwritten next step)."""
@@ -132,7 +139,7 @@ class GaitDriver:
 
     def command(self) -> None:
         """Send the current targets to the motors (no physics step, no CPG step)."""
-        self.client.setJointMotorControlArray(
+        self._set_motors(
             self._body,
             self._joints,
             self._position_control,
@@ -140,6 +147,7 @@ class GaitDriver:
             forces=self._forces,
             positionGains=self._kp,
             velocityGains=self._kd,
+            physicsClientId=self._cid,
         )
 
     def hold(self, steps: int) -> None:
@@ -158,12 +166,12 @@ class GaitDriver:
 
     def count_contacts(self) -> None:
         """Account the contacts of the physics step just taken."""
-        c = self.client
+        contacts, body, cid = self._contacts, self._body, self._cid
         stats = self.contacts
         stats.steps += 1
-        if c.getContactPoints(bodyA=self._body, bodyB=self._body):
+        if contacts(bodyA=body, bodyB=body, physicsClientId=cid):
             stats.self_contact_steps += 1
-        for body in self.terrain_bodies:
-            if c.getContactPoints(bodyA=self._body, bodyB=body, linkIndexA=-1):
-                stats.chassis_contact_steps += 1
-                break
+        # the chassis never collides with its own legs (they are its descendants), so any
+        # contact of link -1 is with the terrain (or another body placed in the world)
+        if contacts(bodyA=body, linkIndexA=-1, physicsClientId=cid):
+            stats.chassis_contact_steps += 1

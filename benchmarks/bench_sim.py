@@ -1,0 +1,126 @@
+"""Simulator speed on one core (issue 4): real-time factors of
+
+(a) raw stepping of the standing robot on the evaluation terrain of path 1,
+(b) a full baseline episode on path 1 over that terrain (CPG, IK, motors, contacts,
+    pure pursuit, perception, replanning), and (b)/(a);
+
+plus the per-step cost of the control pieces and the peak memory of this process.
+Goals: (b) >= 40x real time and >= 85% of (a); <= 400 MB per worker.
+Run: .venv/bin/python benchmarks/bench_sim.py
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+import timeit
+
+import numpy as np
+
+from cpg import CPG, GaitParams
+from sim.client import SimSettings, make_client
+from sim.episode import EpisodeConfig, run_episode
+from sim.gait import GaitDriver
+from sim.kinematics import LegKinematics
+from sim.paths import builtin_path
+from sim.robot import load_robot
+from sim.terrain import TerrainConfig, make_terrain
+
+SIM_SECONDS = 10.0
+
+
+def raw_stepping(terrain_config: TerrainConfig) -> float:
+    settings = SimSettings()
+    client = make_client(settings)
+    make_terrain(terrain_config, builtin_path(1)).build(client)
+    robot = load_robot(client)
+    kinematics = LegKinematics()
+    q = kinematics.standing_pose(0.2)
+    for j, angle in zip(robot.joint_indices, q.ravel(), strict=True):
+        client.resetJointState(robot.body_id, j, float(angle))
+    client.resetBasePositionAndOrientation(robot.body_id, [0.0, 0.0, 0.205], [0, 0, 0, 1])
+    client.setJointMotorControlArray(
+        robot.body_id,
+        list(robot.joint_indices),
+        client.POSITION_CONTROL,
+        targetPositions=q.ravel().tolist(),
+        forces=kinematics.geometry.torque_limits.tolist(),
+        positionGains=[0.3] * 18,
+        velocityGains=[1.0] * 18,
+    )
+    steps = int(SIM_SECONDS / settings.time_step_s)
+    for _ in range(240):
+        client.stepSimulation()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        client.stepSimulation()
+    wall = time.perf_counter() - t0
+    client.disconnect()
+    return SIM_SECONDS / wall
+
+
+def control_costs() -> dict[str, float]:
+    """Microseconds per call of each per-step piece (standing robot, flat ground)."""
+    settings = SimSettings()
+    client = make_client(settings)
+    make_terrain(TerrainConfig()).build(client)
+    robot = load_robot(client)
+    kinematics = LegKinematics()
+    cpg = CPG(GaitParams.for_gait("tripod", a1=0.1, a2=0.1, b=0.2, h=0.2))
+    driver = GaitDriver(client, robot, kinematics, cpg, settings.time_step_s, terrain_bodies=(0,))
+    driver.place((0.0, 0.0), 0.0)
+    n = 2000
+    state = cpg.state
+    costs = {
+        "cpg_advance_us": timeit.timeit(lambda: cpg.advance(settings.time_step_s), number=n),
+        "ik_us": timeit.timeit(lambda: kinematics.oscillators_to_joints(state, 0.2), number=n),
+        "motor_command_us": timeit.timeit(driver.command, number=n),
+        "contact_accounting_us": timeit.timeit(driver.count_contacts, number=n),
+        "physics_step_us": timeit.timeit(client.stepSimulation, number=n),
+    }
+    client.disconnect()
+    return {k: 1e6 * v / n for k, v in costs.items()}
+
+
+def episode(control_period_steps: int) -> tuple[float, dict]:
+    config = EpisodeConfig(
+        path=builtin_path(1),
+        controller="baseline",
+        terrain=TerrainConfig(kind="ramp_along_path"),
+        seed=0,
+        control_period_steps=control_period_steps,
+    )
+    run_episode(EpisodeConfig(path=builtin_path(1), time_limit_s=0.5))  # warm the caches
+    result = run_episode(config)
+    t = result.timings
+    return t["sim_s"] / t["wall_s"], {
+        "success": result.success,
+        "sim_s": round(t["sim_s"], 2),
+        "crosstrack_mean_m": round(result.crosstrack_mean_m, 4),
+        "obstacles": result.obstacles,
+    }
+
+
+def main() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
+    terrain = TerrainConfig(kind="ramp_along_path", seed=0)
+    raw = raw_stepping(terrain)
+    print(f"(a) raw stepping, standing robot, evaluation terrain: {raw:6.1f}x real time")
+    rtf, info = episode(1)
+    print(f"(b) baseline episode, path 1, evaluation terrain:    {rtf:6.1f}x real time  {info}")
+    print(f"(b)/(a) = {rtf / raw:.2f}   (goals: (b) >= 40x, (b)/(a) >= 0.85)")
+    for k in (2, 4):
+        rtf_k, _ = episode(k)
+        print(f"    same episode, CPG/IK every {k} physics steps:     {rtf_k:6.1f}x real time")
+    costs = control_costs()
+    print("per-step costs (us): " + ", ".join(f"{k[:-3]} {v:.1f}" for k, v in costs.items()))
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory of this process: {peak_mb:.0f} MB (goal <= 400 MB per worker)")
+    np.set_printoptions()
+
+
+if __name__ == "__main__":
+    main()
