@@ -47,14 +47,16 @@ class PurePursuitConfig:
     ===============  =====  =========================================================
     field            unit   meaning
     ===============  =====  =========================================================
-    lookahead_m      m      L_d, radius of the lookahead circle (1.0: about one body
-                            width of the 1.1 m robot; see docs/sim_perception.md)
+    lookahead_m      m      L_d, radius of the lookahead circle (1.5: the robot turns
+                            no tighter than r ~ 1.85 m, and with a shorter L_d the
+                            goal at path 3's corners falls inside that circle and the
+                            robot orbits; see docs/sim_perception.md)
     search_window_m  m      how far beyond the previous progress the closest path
                             point is searched (> distance walked between calls)
     ===============  =====  =========================================================
     """
 
-    lookahead_m: float = 1.0
+    lookahead_m: float = 1.5
     search_window_m: float = 1.5
 
     def __post_init__(self) -> None:

@@ -125,14 +125,16 @@ def test_bad_pose_is_rejected():
         pursuit.curvature((0.0, 0.0))
 
 
-def follow_with_a_unicycle(path: Path, config: PurePursuitConfig) -> tuple[bool, np.ndarray]:
-    """Kinematic unicycle at 0.2 m/s, curvature replanned at 1 Hz and clamped to 1 /m."""
+def follow_with_a_unicycle(
+    path: Path, config: PurePursuitConfig, speed: float, max_curvature: float
+) -> tuple[bool, np.ndarray]:
+    """Kinematic unicycle (m/s, 1/m), curvature replanned at 1 Hz (zero-order hold)."""
     pursuit = PurePursuit(path, config)
     x, y, yaw = 0.0, 0.0, path.start_heading()
-    dt, speed, kappa, rows = 0.05, 0.2, 0.0, []
+    dt, kappa, rows = 0.05, 0.0, []
     for step in range(int(60.0 / dt)):
         if step % 20 == 0:
-            kappa = float(np.clip(pursuit.curvature((x, y, yaw)), -1.0, 1.0))
+            kappa = float(np.clip(pursuit.curvature((x, y, yaw)), -max_curvature, max_curvature))
         rows.append((step * dt, x, y, yaw))
         if reached_end(path, (x, y)):
             return True, np.array(rows)
@@ -144,11 +146,20 @@ def follow_with_a_unicycle(path: Path, config: PurePursuitConfig) -> tuple[bool,
     return False, np.array(rows)
 
 
+# The baseline robot: ~0.5 m/s and no tighter than r ~ 1.85 m (kappa <= 0.54 /m), and a
+# slower robot that can turn tighter.
+ROBOTS = pytest.mark.parametrize(
+    "speed, max_curvature", [(0.5, 0.54), (0.2, 1.0)], ids=["baseline-like", "slow-agile"]
+)
+
+
+@ROBOTS
 @pytest.mark.parametrize("number", BUILTIN_PATHS, ids=[f"path{n}" for n in BUILTIN_PATHS])
-def test_default_lookahead_follows_every_builtin_path_with_a_unicycle(number):
+def test_default_lookahead_follows_every_builtin_path_with_a_unicycle(number, speed, max_curvature):
     path = builtin_path(number)
-    success, trajectory = follow_with_a_unicycle(path, PurePursuitConfig())
-    assert success
-    assert crosstrack_samples(path, trajectory).mean() < 0.15
-    success_mirror, _ = follow_with_a_unicycle(path.mirrored(), PurePursuitConfig())
-    assert success_mirror
+    for target in (path, path.mirrored()):
+        success, trajectory = follow_with_a_unicycle(
+            target, PurePursuitConfig(), speed, max_curvature
+        )
+        assert success
+        assert crosstrack_samples(target, trajectory).mean() < 0.25
