@@ -95,6 +95,10 @@ class EpisodeConfig:
     start_yaw_std_rad     seeded start heading offset (std)           0.035 rad (2 deg)
     stuck_window_s        stuck if the base moved less than           10 s
     stuck_distance_m      this far in the last stuck_window_s         0.1 m
+    control_latency_s     delay from a replan's observation to the    0 s
+                          switch of the CPG (fault studies)
+    encoder_drift_rad_s   joint offsets growing at this rate, each    0 rad/s
+                          joint with a seeded sign (fault studies)
     trajectory_rate_hz    base pose recording rate (>= 10)            20 Hz
     control_period_steps  physics steps per CPG/IK update             1
     sim, motor, geometry  :class:`SimSettings`, :class:`MotorSettings`, :class:`RobotGeometry`
@@ -118,6 +122,8 @@ class EpisodeConfig:
     start_yaw_std_rad: float = 0.035
     stuck_window_s: float = 10.0
     stuck_distance_m: float = 0.1
+    control_latency_s: float = 0.0
+    encoder_drift_rad_s: float = 0.0
     trajectory_rate_hz: float = 20.0
     control_period_steps: int = 1
     sim: SimSettings = SimSettings()
@@ -126,6 +132,10 @@ class EpisodeConfig:
     cpg_config: Any = None
 
     def __post_init__(self) -> None:
+        if not (self.control_latency_s >= 0 and math.isfinite(self.control_latency_s)):
+            raise ValueError("EpisodeConfig.control_latency_s must be finite and >= 0")
+        if not (self.encoder_drift_rad_s >= 0 and math.isfinite(self.encoder_drift_rad_s)):
+            raise ValueError("EpisodeConfig.encoder_drift_rad_s must be finite and >= 0")
         object.__setattr__(self, "controller_options", _frozen_options(self.controller_options))
         if self.path is None or not hasattr(self.path, "xy"):
             raise ValueError("EpisodeConfig.path: expected a sim.paths.Path")
@@ -485,14 +495,24 @@ def run_episode(
         rows.append((0.0, position[0], position[1], rpy[2]))
         if on_frame is not None:
             on_frame(run.client, body, 0.0)
+        latency_steps = int(round(config.control_latency_s / dt))
+        pending: list[tuple[int, Any, str]] = []  # (step to apply at, params, formulation)
+        drift = config.encoder_drift_rad_s * np.random.default_rng(
+            _derived_seed(config.seed, 4)
+        ).choice([-1.0, 1.0], size=18)
         done = 0
         while done < total:
             next_record = (done // record_every + 1) * record_every
             next_replan = (done // replan_every + 1) * replan_every
-            target = min(next_record, next_replan, total)
+            target = min(next_record, next_replan, total, *(p[0] for p in pending[:1]))
             run.advance(target - done)
             done = target
+            while pending and pending[0][0] <= done:
+                _, delayed_params, delayed_formulation = pending.pop(0)
+                run.switch(delayed_params, delayed_formulation)
             if done % record_every == 0 or done == total:
+                if config.encoder_drift_rad_s > 0:
+                    run.driver.joint_offsets = drift * (done * dt)
                 position, rpy = _pose(run.client, body)
                 if not (np.all(np.isfinite(position)) and np.all(np.isfinite(rpy))):
                     failure = "nan_state"
@@ -524,7 +544,10 @@ def run_episode(
                     )
                 except Exception as exc:  # noqa: BLE001
                     raise _ControllerError(exc) from exc
-                run.switch(params, formulation)
+                if latency_steps:
+                    pending.append((done + latency_steps, params, formulation))
+                else:
+                    run.switch(params, formulation)
     except _ControllerError as exc:
         cause = exc.__cause__
         failure = f"controller_error: {type(cause).__name__}: {cause}"

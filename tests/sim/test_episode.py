@@ -95,3 +95,15 @@ def test_nonflat_episode_is_seeded():
 def test_bad_episode_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         EpisodeConfig(**{"path": builtin_path(1), **kwargs})
+
+
+@pytest.mark.parametrize(
+    "fault", [{"control_latency_s": 0.5}, {"encoder_drift_rad_s": 0.05}], ids=["latency", "drift"]
+)
+def test_fault_settings_change_the_run(fault):
+    base = EpisodeConfig(path=builtin_path(2), time_limit_s=3.0, seed=1)
+    nominal = run_episode(base)
+    faulty = run_episode(EpisodeConfig(**{**base.__dict__, **fault}))
+    assert faulty.failure_reason == nominal.failure_reason == "time_limit"
+    assert not np.allclose(faulty.trajectory[-1, 1:], nominal.trajectory[-1, 1:], atol=1e-4)
+    assert [r["t"] for r in faulty.replans] == [r["t"] for r in nominal.replans]
