@@ -1,0 +1,99 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cpg.geometry import (
+    gradient,
+    phase,
+    point_at_phase,
+    scale,
+    superellipse,
+    unit_normal,
+    unit_perimeter,
+    unit_tangent,
+)
+
+SHAPES = [(0.1, 0.05, 2.0), (0.15, 0.2, 8.0), (1.0, 2.0, 2.0), (0.05, 0.1, 1.5), (0.1, 0.1, 1.0)]
+SHAPE_IDS = [f"a{a}-b{b}-d{d}" for a, b, d in SHAPES]
+
+
+@given(
+    theta=st.floats(0.0, 2 * math.pi, exclude_max=True),
+    r=st.floats(0.05, 5.0),
+    shape=st.sampled_from(SHAPES),
+)
+@settings(max_examples=300, deadline=None)
+def test_phase_point_phase_round_trip(theta, r, shape):
+    a, b, d = shape
+    z = point_at_phase(theta, a, b, d, r)
+    back = float(phase(z, a, b, d))
+    assert math.isclose(math.cos(back), math.cos(theta), abs_tol=1e-9)
+    assert math.isclose(math.sin(back), math.sin(theta), abs_tol=1e-9)
+    assert math.isclose(float(scale(z, a, b, d)), r, rel_tol=1e-9)
+    assert math.isclose(float(superellipse(z, a, b, d)), r**d, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("shape", SHAPES, ids=SHAPE_IDS)
+def test_phase_conventions(shape):
+    a, b, d = shape
+    # 0 at the rear point (lift-off), pi/2 on top, pi at the front, 3pi/2 at the bottom
+    pts = np.array([[-a, 0.0], [0.0, b], [a, 0.0], [0.0, -b]])
+    np.testing.assert_allclose(phase(pts, a, b, d), [0, math.pi / 2, math.pi, 3 * math.pi / 2])
+    assert phase(np.zeros(2), a, b, d) == 0.0
+
+
+@pytest.mark.parametrize("shape", SHAPES[:3], ids=SHAPE_IDS[:3])
+def test_normal_and_tangent(shape):
+    a, b, d = shape
+    theta = np.linspace(0.05, 2 * math.pi - 0.05, 97)
+    z = point_at_phase(theta, a, b, d, 1.3)
+    n, t = unit_normal(z, a, b, d), unit_tangent(z, a, b, d)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0)
+    np.testing.assert_allclose(np.sum(n * t, axis=-1), 0.0, atol=1e-12)
+    g = gradient(z, a, b, d)
+    np.testing.assert_allclose(n, g / np.linalg.norm(g, axis=-1, keepdims=True))
+    # the normal points outwards, the tangent along increasing phase (clockwise)
+    assert np.all(np.sum(n * z, axis=-1) > 0)
+    ahead = phase(z + 1e-6 * t, a, b, d)
+    assert np.all(np.mod(ahead - theta, 2 * math.pi) < 1e-3)
+    assert np.all(np.angle(np.exp(1j * (ahead - theta))) >= -1e-12)  # flat at d = 8 edge midpoints
+
+
+def test_tangent_moves_the_foot_forward_while_lifted():
+    top = np.array([0.0, 0.1])
+    np.testing.assert_allclose(unit_tangent(top, 0.1, 0.1, 2.0), [1.0, 0.0], atol=1e-12)
+    bottom = np.array([0.0, -0.1])
+    np.testing.assert_allclose(unit_tangent(bottom, 0.1, 0.1, 8.0), [-1.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", SHAPES, ids=SHAPE_IDS)
+def test_gradient_matches_finite_differences(shape):
+    a, b, d = shape
+    rng = np.random.default_rng(3)
+    z = rng.uniform(0.2, 1.2, size=(20, 2)) * np.array([a, b]) * rng.choice([-1, 1], (20, 2))
+    eps = 1e-7 * max(a, b)
+    fd = np.stack(
+        [
+            (superellipse(z + eps * e, a, b, d) - superellipse(z - eps * e, a, b, d)) / (2 * eps)
+            for e in np.eye(2)
+        ],
+        axis=-1,
+    )
+    np.testing.assert_allclose(gradient(z, a, b, d), fd, rtol=1e-5)
+
+
+def test_unit_perimeter_known_values():
+    assert math.isclose(unit_perimeter(2.0), 2 * math.pi, rel_tol=1e-7)
+    assert math.isclose(unit_perimeter(1.0), 4 * math.sqrt(2), rel_tol=1e-9)
+    assert 7.0 < unit_perimeter(8.0) < 8.0  # a rounded square of side 2
+    assert unit_perimeter(8.0) < unit_perimeter(40.0) < 8.0
+
+
+def test_bad_point_shape_is_rejected():
+    with pytest.raises(ValueError, match="shape"):
+        superellipse(np.zeros(3), 1.0, 1.0, 2.0)
