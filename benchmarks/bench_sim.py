@@ -16,8 +16,6 @@ import resource
 import time
 import timeit
 
-import numpy as np
-
 from cpg import CPG, GaitParams
 from sim.client import SimSettings, make_client
 from sim.episode import EpisodeConfig, run_episode
@@ -104,8 +102,6 @@ def episode(control_period_steps: int) -> tuple[float, dict]:
 
 def main() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core
     terrain = TerrainConfig(kind="ramp_along_path", seed=0)
     raw = raw_stepping(terrain)
     print(f"(a) raw stepping, standing robot, evaluation terrain: {raw:6.1f}x real time")
@@ -118,8 +114,19 @@ def main() -> None:
     costs = control_costs()
     print("per-step costs (us): " + ", ".join(f"{k[:-3]} {v:.1f}" for k, v in costs.items()))
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak memory of this process: {peak_mb:.0f} MB (goal <= 400 MB per worker)")
-    np.set_printoptions()
+    print(f"peak memory of this process: {peak_mb:.0f} MB")
+    print(f"peak memory of a process-executor worker: {worker_memory_mb():.0f} MB (goal <= 400 MB)")
+
+
+def worker_memory_mb() -> float:
+    """Peak RSS of one ``process`` worker after a non-flat baseline episode (path 1)."""
+    from sim.runner import run_many
+
+    config = EpisodeConfig(
+        path=builtin_path(1), terrain=TerrainConfig(kind="ramp_along_path"), time_limit_s=5.0
+    )
+    run_many([config], executor="process", workers=1)
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 
 
 if __name__ == "__main__":
