@@ -24,8 +24,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import tomllib
 import torch
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 from pgm.errors import SpecError
 from pgm.factors import NeuralFactor, TabularFactor

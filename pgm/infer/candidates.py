@@ -76,13 +76,22 @@ def rank(
     lexicographically smaller value-index tuple (variables in declaration order).
     """
     idx = np.asarray(indices, dtype=np.intp).reshape(-1, len(graph.variables))
-    if idx.shape[0]:
+    if graph.joint_size < 2**62:
+        # C-order flat index: unique, and sorted exactly like the index tuples
+        flat = np.ravel_multi_index(tuple(idx.T), graph.sizes) if idx.size else np.zeros(0, int)
+        flat, first = np.unique(flat, return_index=True)
+        idx = idx[first]
+        scores = tables.score(idx)
+        keep = np.isfinite(scores)
+        idx, scores, flat = idx[keep], scores[keep], flat[keep]
+        order = np.lexsort((flat, -scores))[:top_k]
+    else:
         idx = np.unique(idx, axis=0)
-    scores = tables.score(idx)
-    keep = np.isfinite(scores)
-    idx, scores = idx[keep], scores[keep]
-    keys = [idx[:, j] for j in range(idx.shape[1] - 1, -1, -1)] + [-scores]
-    order = np.lexsort(keys)[:top_k]
+        scores = tables.score(idx)
+        keep = np.isfinite(scores)
+        idx, scores = idx[keep], scores[keep]
+        order = np.lexsort([idx[:, j] for j in range(idx.shape[1] - 1, -1, -1)] + [-scores])
+        order = order[:top_k]
     idx, scores = idx[order], scores[order]
     if scores.size:
         z = np.exp(scores - scores[0])

@@ -78,13 +78,18 @@ def _product(a: _Node, b: _Node, k: int) -> _Node:
 
 
 def _maxout(c: _Node, v: int, k: int) -> _Node:
-    kc = c.values.shape[-1]
-    m = np.moveaxis(c.values, v, -2)
-    size = m.shape[-2]
-    m = m.reshape(*m.shape[:-2], size * kc)
+    shape = c.values.shape
+    kc = shape[-1]
+    nd = len(shape) - 1
+    # bring axis v next to the list axis, merge them, keep the k best
+    perm = [i for i in range(nd) if i != v] + [v, nd]
+    m = c.values.transpose(perm).reshape(*[shape[i] for i in perm[:-2]], shape[v] * kc)
     vals, pos = _top(m, k)
-    vals = np.expand_dims(vals, v)
-    pos = np.expand_dims(pos, v)
+    out_shape = list(shape)
+    out_shape[v] = 1
+    out_shape[-1] = vals.shape[-1]
+    vals = vals.reshape(out_shape)
+    pos = pos.reshape(out_shape)
     return _Node(vals, c.scope - {v}, "max", (c,), (pos // kc, pos % kc), v)
 
 
