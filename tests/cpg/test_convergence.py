@@ -1,0 +1,146 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cpg import (
+    CPG,
+    CPGConfig,
+    GaitParams,
+    candidate_scores,
+    convergence_times,
+    horizon_filter,
+    is_stable,
+)
+
+CONFIG = CPGConfig()
+BACKENDS = ["numpy", "numba"]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_on_cycle_at_the_offsets_converges_at_time_zero(backend):
+    p = GaitParams.for_gait("ripple", a1=0.05, a2=0.15)
+    t_p = convergence_times(CPG(p).state, [p], backend=backend)
+    assert t_p.tolist() == [0.0]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_switch_takes_time_and_a_short_horizon_filters_it(backend):
+    tripod = GaitParams.for_gait("tripod")
+    wave = GaitParams.for_gait("wave", b=0.2)
+    state = CPG(tripod).state
+    t_p = convergence_times(state, [wave], backend=backend)[0]
+    assert 0.1 < t_p < CONFIG.horizon_s
+    short = CPGConfig(horizon_s=0.5 * t_p)
+    assert convergence_times(state, [wave], config=short, backend=backend)[0] == math.inf
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_t_p_is_where_the_stable_state_starts_and_it_then_holds(backend):
+    tripod = GaitParams.for_gait("tripod")
+    ripple = GaitParams.for_gait("ripple", a1=0.15)
+    cpg = CPG(tripod)
+    cpg.set_params(ripple)
+    t_p = convergence_times(cpg.state, [ripple], backend=backend)[0]
+    steps = int(round(t_p / CONFIG.dt_s))
+    history = []
+    for _ in range(steps + int(CONFIG.dwell_s / CONFIG.dt_s) + 1):
+        history.append(cpg.is_stable())
+        cpg.advance(CONFIG.dt_s)
+    assert not history[steps - 1]
+    assert all(history[steps:])
+
+
+def test_dwell_zero_is_the_literal_first_time():
+    state = CPG(GaitParams.for_gait("tripod")).state
+    rect = GaitParams.for_gait("tripod", d=8.0, a1=0.15, a2=0.15)
+    literal = convergence_times(state, [rect], config=CPGConfig(dwell_s=0.0), backend="numpy")
+    dwell = convergence_times(state, [rect], backend="numpy")
+    assert literal[0] <= dwell[0] < math.inf
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_params_sequence_and_array_give_the_same(backend):
+    cands = [GaitParams.for_gait(g, b=0.15) for g in ("tripod", "wave", "ripple")]
+    state = CPG(GaitParams.for_gait("tripod")).advance(0.37)
+    by_params = convergence_times(state, cands, backend=backend)
+    by_array = convergence_times(state, np.stack([c.to_array() for c in cands]), backend=backend)
+    np.testing.assert_array_equal(by_params, by_array)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_diverging_candidate_is_inf_and_never_poisons_the_batch(backend):
+    state = CPG(GaitParams.for_gait("tripod")).advance(0.2)
+    good = [GaitParams.for_gait("wave"), GaitParams.for_gait("tripod", d=8.0, b=0.2)]
+    blow_up = GaitParams.for_gait("tripod", d=8.0, a1=1e-30, a2=1e-30, b=1e-30)
+    alone = convergence_times(state, good, backend=backend)
+    mixed = convergence_times(state, [good[0], blow_up, good[1], blow_up], backend=backend)
+    assert np.all(np.isfinite(alone))
+    assert mixed[1] == math.inf and mixed[3] == math.inf
+    np.testing.assert_array_equal(mixed[[0, 2]], alone)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_nan_state_rows_are_not_converged(backend):
+    p = GaitParams.for_gait("tripod")
+    z = np.stack([CPG(p).state] * 3)
+    z[1, 4, 1] = np.inf
+    t_p = convergence_times(z, [p] * 3, backend=backend)
+    assert t_p.tolist() == [0.0, math.inf, 0.0]
+
+
+def test_legacy_runs_on_the_reference_and_numba_refuses_it():
+    p = GaitParams.for_gait("wave")
+    state = CPG(GaitParams.for_gait("tripod")).state
+    t_p = convergence_times(state, [p], "legacy")  # auto picks numpy for legacy
+    assert t_p.shape == (1,)
+    with pytest.raises(ValueError, match="proposed"):
+        convergence_times(state, [p], "legacy", backend="numba")
+    with pytest.raises(ValueError, match="backend"):
+        convergence_times(state, [p], backend="torch")
+    with pytest.raises(ValueError, match="formulation"):
+        convergence_times(state, [p], "hopf")
+
+
+def test_empty_candidate_set():
+    assert convergence_times(np.zeros((6, 2)), np.zeros((0, 10))).shape == (0,)
+
+
+def test_is_stable_for_one_parameter_set():
+    p = GaitParams.for_gait("wave")
+    assert is_stable(CPG(p).state, p)
+    assert not is_stable(CPG(GaitParams.for_gait("tripod")).state, p)
+    assert not is_stable(1.2 * CPG(p).state, p)  # |1 - H| = 0.44 > eps_h
+
+
+def test_horizon_filter_and_scores():
+    t_p = np.array([0.5, np.inf, 2.0, 2.5, 0.0])
+    probs = np.array([0.2, 0.3, 0.1, 0.3, 0.1])
+    kept = horizon_filter(t_p, 2.0)
+    assert kept.tolist() == [True, False, True, False, True]
+    s = candidate_scores(probs, t_p)
+    expected = probs / probs.sum() + 0.1 * (2.0 - t_p)
+    np.testing.assert_allclose(s[kept], expected[kept])
+    assert np.all(s[~kept] == -np.inf)
+    s2 = candidate_scores(2 * probs, t_p, prob_weight=2.0, time_weight=0.0)
+    np.testing.assert_allclose(s2[kept], 2 * probs[kept] / probs.sum())
+
+
+def test_scores_reject_bad_input():
+    with pytest.raises(ValueError, match="probs"):
+        candidate_scores(np.array([-0.1, 1.0]), np.array([0.0, 0.0]))
+    with pytest.raises(ValueError, match="shapes"):
+        candidate_scores(np.ones(2), np.ones(3))
+    with pytest.raises(ValueError, match="horizon_s"):
+        candidate_scores(np.ones(2), np.ones(2), horizon_s=0.0)
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("dt_s", 0.0), ("gamma", -1.0), ("period_s", math.nan), ("eps_h", 0.0), ("horizon_s", -1.0)],
+)
+def test_config_validation_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        CPGConfig(**{field: value})
