@@ -191,6 +191,13 @@ def summarize_cells(records: list[dict]) -> list[dict]:
     return out
 
 
+def _default_controllers() -> list[str]:
+    """Every registered controller that exists now, except ``fixed`` (it needs params)."""
+    from sim.controllers import controller_names
+
+    return [name for name in controller_names() if name not in ("fixed",)]
+
+
 def _progress(total: int, label: str):
     from tqdm import tqdm
 
@@ -210,7 +217,11 @@ def _progress(total: int, label: str):
     default=None,
     help="TOML file with an [evaluate] table (see the module help).",
 )
-@click.option("--controllers", default=None, help="Comma list, e.g. baseline,kent2021,proposed.")
+@click.option(
+    "--controllers",
+    default=None,
+    help="Comma list, e.g. baseline,kent2021,proposed (default: all that exist).",
+)
 @click.option("--paths", "paths_text", default=None, help="Comma list of built-in paths (1,2,3).")
 @click.option(
     "--path-file",
@@ -240,10 +251,20 @@ def _progress(total: int, label: str):
 @json_option
 def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats, seed, backend,
              executor, ray_address, workers, out_dir, as_json) -> None:  # fmt: skip
-    """Run path-following episodes and write episodes.jsonl (SPEC §8)."""
+    """Run path-following episodes and write episodes.jsonl (SPEC §8).
+
+    Cells are controllers x paths x terrains, each run --repeats times; repeat r uses
+    the seed SeedSequence([seed, r]) in every cell. DIR gets episodes.jsonl (one object
+    per episode) and cells.json. A --config TOML file may hold the same settings in an
+    [evaluate] table (keys: controllers, paths, path_file, terrains, repeats, seed,
+    backend, executor, ray_address, workers, time_limit_s, replan_period_s, perception,
+    lookahead_m, control_period_steps, and an [evaluate.terrain] table of
+    sim.terrain.TerrainConfig fields for the non-flat terrain); options win.
+    """
     table = _read_config(config_file)
     settings = {
-        "controllers": _split(controllers) or _as_list(table.get("controllers", "baseline")),
+        "controllers": _split(controllers)
+        or _as_list(table.get("controllers", _default_controllers())),
         "paths": _split(paths_text) if paths_text is not None else (
             _as_list(table["paths"]) if "paths" in table else None),
         "path_file": path_file or table.get("path_file"),
