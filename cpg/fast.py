@@ -50,7 +50,8 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
     only depends on rho2 = (a / b)^2 (see _velocity). u, v, rho2, k: (6, N) float32
     (modified in place); d, omega: (N,) float32, one shape d in {2, 8} for all (is8);
     t_out (N,) float64 gets the step index at which a stable streak of n_dwell steps
-    began (at most n_horizon), or -1 (diverged / none).
+    began (at most n_horizon), or -1 (diverged / none). Returns the number of
+    candidate-steps integrated.
     """
     f32 = np.float32
     n_total = u.shape[1]
@@ -61,6 +62,7 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
     bad = np.empty(n_total, dtype=np.int8)
     half_dt = f32(0.5) * dt
     m_active = n_total
+    work = 0
     for s in range(n_horizon + n_dwell + 1):
         for i in range(6):  # phases at the start of the step
             ui = u[i]
@@ -69,6 +71,7 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
             for n in range(m_active):
                 th[n] = _phase(ui[n], vi[n], is8)
         theta0 = theta[0]
+        work += m_active
         for n in range(m_active):
             ok[n] = 1
             bad[n] = 0
@@ -120,6 +123,7 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
         m_active = kept
         if m_active == 0:
             break
+    return work
 
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
@@ -198,11 +202,17 @@ def _velocity(u, v, rho2, d, is8, speed, gamma, dt):
 
 
 def fast_convergence_times(
-    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
-) -> np.ndarray:
+    z: np.ndarray,
+    batch: OscillatorBatch,
+    formulation: str,
+    config: CPGConfig,
+    *,
+    with_work: bool = False,
+) -> np.ndarray | tuple[np.ndarray, int]:
     """T_P (N,) in s for states z (N, 6, 2) under ``batch`` (proposed formulation only).
 
-    Candidates with d not in {2, 8} are passed to the float64 reference.
+    Candidates with d not in {2, 8} are passed to the float64 reference. With
+    ``with_work`` also returns the number of oscillator-steps the kernel integrated.
     """
     if formulation != "proposed":
         raise ValueError(
@@ -215,6 +225,7 @@ def fast_convergence_times(
     t_p = np.full(n, np.inf)
     d_values = batch.d[:, 0]
     f32 = np.float32
+    work = 0
     for value in (2.0, 8.0):
         rows = np.flatnonzero(d_values == value)
         if len(rows) == 0:
@@ -223,7 +234,7 @@ def fast_convergence_times(
         a, b = batch.a[rows], batch.b[rows]
         with np.errstate(all="ignore"):
             u, v = z[rows, :, 0] / a, z[rows, :, 1] / b
-        _kernel(
+        work += 6 * _kernel(
             np.ascontiguousarray(u.T, dtype=f32),
             np.ascontiguousarray(v.T, dtype=f32),
             np.ascontiguousarray(((a / b) ** 2).T, dtype=f32),
@@ -253,4 +264,4 @@ def fast_convergence_times(
             omega=batch.omega[other],
         )
         t_p[other] = BACKENDS["numpy"](z[other].copy(), sub, formulation, config)
-    return t_p
+    return (t_p, work) if with_work else t_p
