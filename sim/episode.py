@@ -283,6 +283,7 @@ class _Run:
         self.motor = motor
         self.control_period_steps = int(control_period_steps)
         self.driver: GaitDriver | None = None
+        self._physics_steps = 0  # since start(), for control_period_steps > 1
 
     def start(self, params, formulation: str, xy, yaw: float) -> None:
         cpg = self.cpg_module.CPG(params, formulation, self.cpg_config)
@@ -297,6 +298,7 @@ class _Run:
         )
         self.driver.place(xy, yaw)
         self.driver.hold(int(round(_SETTLE_S / self.dt)))
+        self._physics_steps = 0
 
     def switch(self, params, formulation: str) -> None:
         driver = self.driver
@@ -316,12 +318,13 @@ class _Run:
                 driver.step()
             return
         client = self.client
-        for i in range(steps):
-            if i % k == 0:
+        for _ in range(steps):
+            if self._physics_steps % k == 0:
                 driver.step()
             else:
                 client.stepSimulation()
                 driver.count_contacts()
+            self._physics_steps += 1
 
     def close(self) -> None:
         try:

@@ -55,3 +55,14 @@ def test_same_seed_same_rollout():
     a, b = run_rollout(config), run_rollout(config)
     np.testing.assert_array_equal(a.trajectory, b.trajectory)
     assert a.contacts == b.contacts
+
+
+@pytest.mark.parametrize("k", [3, 5], ids=["every-3", "every-5"])
+def test_coarser_control_keeps_cpg_time_in_step_with_physics(k):
+    # 20 Hz recording = chunks of 12 steps, not a multiple of 5: the CPG must not run ahead
+    fine = run_rollout(RolloutConfig(params=_tripod(), duration_s=4.0))
+    coarse = run_rollout(RolloutConfig(params=_tripod(), duration_s=4.0, control_period_steps=k))
+    assert coarse.contacts["steps"] == fine.contacts["steps"]
+    # holding targets between updates costs a little stride; a CPG running 25 % ahead
+    # (ceil(12 / 5) * 5 = 15 CPG steps per 12 physics steps) would walk much further
+    assert coarse.trajectory[-1, 1] == pytest.approx(fine.trajectory[-1, 1], rel=0.1)
