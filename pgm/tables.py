@@ -1,8 +1,9 @@
 """A graph evaluated at one context: one log-potential table per factor.
 
 All backends search over these tables (numpy), so the factor networks run once per
-context. Each table is kept in *broadcast form*: an ``n``-dimensional array (``n`` = number
-of variables, axes in declaration order) with size 1 on the axes outside its scope.
+context. Each table spans its scope's variables in increasing declaration index
+(``axes``), whatever the order of the factor's scope; :func:`expand` lays a table out
+over a larger sorted set of axes for broadcasting.
 
 Particle contexts are mixed **per factor**:
 ``φ̄_f(x) = log Σ_p w_p exp(φ_f(x, c_p))``. Each factor sees the context through its own
@@ -21,18 +22,18 @@ from pgm.context import Context, as_context
 from pgm.errors import SpecError
 from pgm.graph import FactorGraph
 
-__all__ = ["LogTables", "check_context", "evaluate", "mix_particles"]
+__all__ = ["LogTables", "check_context", "evaluate", "expand", "mix_particles"]
 
 
 @dataclass(frozen=True, eq=False)
 class LogTables:
     """Log-potential tables of every factor at one context.
 
-    | field  | shape                         | meaning                                  |
-    |--------|-------------------------------|------------------------------------------|
-    | sizes  | (n,)                          | domain size of each variable             |
-    | axes   | per factor: sorted var indices| the axes a table spans                   |
-    | tables | per factor: n-dim broadcast   | log-potentials (nats), size 1 off-scope  |
+    | field  | shape                          | meaning                                 |
+    |--------|--------------------------------|-----------------------------------------|
+    | sizes  | (n,)                           | domain size of each variable            |
+    | axes   | per factor: sorted var indices | the variables a table spans, in order   |
+    | tables | per factor: sizes of its axes  | log-potentials (nats)                   |
     """
 
     sizes: tuple[int, ...]
@@ -47,11 +48,20 @@ class LogTables:
         """
         idx = np.asarray(indices, dtype=np.intp)
         total = np.zeros(idx.shape[0])
-        n = len(self.sizes)
         for axes, table in zip(self.axes, self.tables):
-            key = tuple(idx[:, i] if i in axes else 0 for i in range(n))
-            total = total + table[key]
+            total = total + table[tuple(idx[:, a] for a in axes)]
         return total
+
+
+def expand(values: np.ndarray, axes: tuple[int, ...], target: tuple[int, ...]) -> np.ndarray:
+    """View ``values`` (leading dims = ``axes``, sorted) over the sorted ``target`` ⊇ ``axes``.
+
+    Axes of ``target`` missing from ``axes`` get size 1; trailing dims are kept.
+    """
+    if axes == target:
+        return values
+    lead = dict(zip(axes, values.shape))
+    return values.reshape([lead.get(t, 1) for t in target] + list(values.shape[len(axes) :]))
 
 
 def mix_particles(tables: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -67,19 +77,14 @@ def mix_particles(tables: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def evaluate(graph: FactorGraph, context: Context | Mapping[str, float] | None) -> LogTables:
     """Evaluate every factor of ``graph`` at ``context`` (networks run once, batched)."""
     ctx = check_context(graph, context)
-    n = len(graph.variables)
     axes_all: list[tuple[int, ...]] = []
     tables: list[np.ndarray] = []
     for f in graph.factors:
         scope_axes = graph.scope_axes(f)
         mixed = mix_particles(f.table(ctx.matrix(f.context)), ctx.weights)
         order = tuple(sorted(range(len(scope_axes)), key=scope_axes.__getitem__))
-        sorted_axes = tuple(scope_axes[i] for i in order)
-        shape = [1] * n
-        for a in sorted_axes:
-            shape[a] = graph.sizes[a]
-        axes_all.append(sorted_axes)
-        tables.append(np.ascontiguousarray(np.transpose(mixed, order)).reshape(shape))
+        axes_all.append(tuple(scope_axes[i] for i in order))
+        tables.append(np.ascontiguousarray(np.transpose(mixed, order)))
     return LogTables(sizes=graph.sizes, axes=tuple(axes_all), tables=tuple(tables))
 
 

@@ -59,9 +59,7 @@ class BeamSearch:
             beam[:, v] = np.tile(np.arange(size), beam.shape[0] // size)
             scores = np.repeat(scores, size)
             for f in completes[step]:
-                table = tables.tables[f]
-                key = tuple(beam[:, i] if table.shape[i] > 1 else 0 for i in range(n))
-                scores = scores + table[key]
+                scores = scores + tables.tables[f][tuple(beam[:, a] for a in tables.axes[f])]
             expanded += scores.size
             if scores.size > width:
                 keep = np.argsort(-scores, kind="stable")[:width]

@@ -13,7 +13,7 @@ import numpy as np
 
 from pgm.errors import SpecError
 from pgm.graph import FactorGraph
-from pgm.tables import LogTables
+from pgm.tables import LogTables, expand
 
 __all__ = ["Enumerate"]
 
@@ -39,9 +39,15 @@ class Enumerate:
                 f"backend 'enumerate': the joint has {size} states, above its limit of "
                 f"{self.limit}; use 'exact' or raise the limit"
             )
+        everything = tuple(range(len(graph.sizes)))
+        if len(everything) > 32:
+            raise SpecError(
+                f"backend 'enumerate': {len(everything)} variables, more than the 32 it "
+                "lays out as array axes; use 'exact'"
+            )
         joint = np.zeros(graph.sizes)
-        for t in tables.tables:
-            joint = joint + t
+        for axes, t in zip(tables.axes, tables.tables):
+            joint = joint + expand(t, axes, everything)
         flat = joint.reshape(-1)
         if top_k < flat.size:
             threshold = np.partition(flat, flat.size - top_k)[flat.size - top_k]

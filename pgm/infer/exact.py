@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pgm.graph import FactorGraph
-from pgm.tables import LogTables
+from pgm.tables import LogTables, expand
 
 __all__ = ["Exact", "kbest_max_product"]
 
@@ -44,13 +44,13 @@ class Exact:
 
 
 class _Node:
-    """An intermediate factor: values ``(n-dim broadcast..., K)`` plus how it was made."""
+    """An intermediate factor: values ``(sizes of axes..., K)`` plus how it was made."""
 
-    __slots__ = ("values", "scope", "kind", "children", "bp", "var")
+    __slots__ = ("values", "axes", "kind", "children", "bp", "var")
 
-    def __init__(self, values, scope, kind="leaf", children=(), bp=None, var=-1):
+    def __init__(self, values, axes, kind="leaf", children=(), bp=None, var=-1):
         self.values = values
-        self.scope = scope
+        self.axes = axes
         self.kind = kind
         self.children = children
         self.bp = bp
@@ -68,56 +68,47 @@ def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _product(a: _Node, b: _Node, k: int) -> _Node:
     ka, kb = a.values.shape[-1], b.values.shape[-1]
-    scope = a.scope | b.scope
+    axes = tuple(sorted(set(a.axes) | set(b.axes)))
+    va, vb = expand(a.values, a.axes, axes), expand(b.values, b.axes, axes)
     if ka == 1 or kb == 1:
-        return _Node(a.values + b.values, scope, "add", (a, b))
-    s = a.values[..., :, None] + b.values[..., None, :]
+        return _Node(va + vb, axes, "add", (a, b))
+    s = va[..., :, None] + vb[..., None, :]
     s = s.reshape(*s.shape[:-2], ka * kb)
     vals, pos = _top(s, k)
-    return _Node(vals, scope, "product", (a, b), (pos // kb, pos % kb))
+    return _Node(vals, axes, "product", (a, b), (pos // kb, pos % kb))
 
 
 def _maxout(c: _Node, v: int, k: int) -> _Node:
     shape = c.values.shape
     kc = shape[-1]
-    nd = len(shape) - 1
-    # bring axis v next to the list axis, merge them, keep the k best
-    perm = [i for i in range(nd) if i != v] + [v, nd]
-    m = c.values.transpose(perm).reshape(*[shape[i] for i in perm[:-2]], shape[v] * kc)
+    j = c.axes.index(v)
+    nd = len(c.axes)
+    # bring v's axis next to the list axis, merge them, keep the k best
+    perm = [i for i in range(nd) if i != j] + [j, nd]
+    m = c.values.transpose(perm).reshape(*[shape[i] for i in perm[:-2]], shape[j] * kc)
     vals, pos = _top(m, k)
-    out_shape = list(shape)
-    out_shape[v] = 1
-    out_shape[-1] = vals.shape[-1]
-    vals = vals.reshape(out_shape)
-    pos = pos.reshape(out_shape)
-    return _Node(vals, c.scope - {v}, "max", (c,), (pos // kc, pos % kc), v)
+    axes = c.axes[:j] + c.axes[j + 1 :]
+    return _Node(vals, axes, "max", (c,), (pos // kc, pos % kc), v)
 
 
-def _key(arr: np.ndarray, cfg: np.ndarray, slots: np.ndarray) -> tuple:
-    n = cfg.shape[1]
-    return tuple(cfg[:, i] if arr.shape[i] > 1 else 0 for i in range(n)) + (slots,)
-
-
-def _trace(node: _Node, cfg: np.ndarray, slots: np.ndarray) -> None:
-    """Fill ``cfg`` ``(K, n)`` with the assignments behind ``slots`` of ``node``."""
-    stack = [(node, slots)]
+def _trace(root: _Node, cfg: np.ndarray, slots: np.ndarray) -> None:
+    """Fill ``cfg`` ``(K, n)`` with the assignments behind ``slots`` of ``root``."""
+    stack = [(root, slots)]
     while stack:
         node, slots = stack.pop()
         if node.kind == "leaf":
             continue
         if node.kind == "add":
             a, b = node.children
-            sa = slots if a.values.shape[-1] > 1 else np.zeros_like(slots)
-            sb = slots if b.values.shape[-1] > 1 else np.zeros_like(slots)
-            stack.append((a, sa))
-            stack.append((b, sb))
-        elif node.kind == "product":
+            stack.append((a, slots if a.values.shape[-1] > 1 else np.zeros_like(slots)))
+            stack.append((b, slots if b.values.shape[-1] > 1 else np.zeros_like(slots)))
+            continue
+        key = tuple(cfg[:, a] for a in node.axes) + (slots,)
+        if node.kind == "product":
             a, b = node.children
-            key = _key(node.bp[0], cfg, slots)
             stack.append((a, node.bp[0][key]))
             stack.append((b, node.bp[1][key]))
         else:
-            key = _key(node.bp[0], cfg, slots)
             cfg[:, node.var] = node.bp[0][key]
             stack.append((node.children[0], node.bp[1][key]))
 
@@ -125,19 +116,15 @@ def _trace(node: _Node, cfg: np.ndarray, slots: np.ndarray) -> None:
 def kbest_max_product(tables: LogTables, order: tuple[int, ...], k: int) -> tuple[np.ndarray, int]:
     """The ``k`` best joint assignments (value indices ``(≤k, n)``) and the largest table size."""
     n = len(tables.sizes)
-    live: list[_Node] = [
-        _Node(t[..., None], frozenset(axes)) for axes, t in zip(tables.axes, tables.tables)
-    ]
-    covered = set().union(*(node.scope for node in live)) if live else set()
+    live = [_Node(t[..., None], axes) for axes, t in zip(tables.axes, tables.tables)]
+    covered = {a for node in live for a in node.axes}
     for i in range(n):
         if i not in covered:
-            shape = [1] * n
-            shape[i] = tables.sizes[i]
-            live.append(_Node(np.zeros((*shape, 1)), frozenset([i])))
+            live.append(_Node(np.zeros((tables.sizes[i], 1)), (i,)))
     largest = max(node.values.size for node in live)
     for v in order:
-        bucket = [node for node in live if v in node.scope]
-        live = [node for node in live if v not in node.scope]
+        bucket = [node for node in live if v in node.axes]
+        live = [node for node in live if v not in node.axes]
         bucket.sort(key=lambda node: node.values.size)
         cur = bucket[0]
         for other in bucket[1:]:

@@ -9,7 +9,8 @@ Top-k for k > 1: candidate 1 is the MAP; candidates 2..k are the most probable d
 assignments among ``num_samples`` draws at temperature 1 (exact posterior samples, drawn
 in one vectorised plate, seeded through a forked torch RNG), so they are *not* guaranteed
 to be the true 2nd..k-th best. Cost: a few ms for the MAP on the Fig. 5 graph (pyro's
-tracing overhead dominates); each sample batch costs about the same.
+tracing overhead dominates); each sample batch costs about the same. Serves graphs of at
+most ``MAX_VARIABLES`` variables (torch's 64 tensor dimensions).
 """
 
 from __future__ import annotations
@@ -23,7 +24,10 @@ from pgm.errors import SpecError
 from pgm.graph import FactorGraph
 from pgm.tables import LogTables
 
-__all__ = ["PyroMAP"]
+__all__ = ["MAX_VARIABLES", "PyroMAP"]
+
+MAX_VARIABLES = 60
+"""Largest graph served: one enumeration dim per variable, plus the draws plate, ≤ 64."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,12 @@ class PyroMAP:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         import torch
 
+        if len(graph.variables) > MAX_VARIABLES:
+            raise SpecError(
+                f"backend 'pyro': {len(graph.variables)} variables; each needs its own "
+                f"enumeration dimension and torch tensors have at most 64, so pyro serves "
+                f"at most {MAX_VARIABLES}; use 'exact'"
+            )
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(self.seed)
             with torch.inference_mode(False), torch.no_grad():
@@ -87,8 +97,7 @@ def _run(graph: FactorGraph, tables: LogTables, temperature: int, plate: int | N
                     )
                 )
             for f, (axes, table) in enumerate(zip(tables.axes, torch_tables)):
-                squeezed = table.reshape([tables.sizes[a] for a in axes])
-                pyro.factor(f"f_{f}", squeezed[tuple(values[a] for a in axes)])
+                pyro.factor(f"f_{f}", table[tuple(values[a] for a in axes)])
         return {names[i]: values[i] for i in range(n)}
 
     with pyro.poutine.block():

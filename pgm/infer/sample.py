@@ -20,7 +20,7 @@ import numpy as np
 
 from pgm.errors import SpecError
 from pgm.graph import FactorGraph
-from pgm.tables import LogTables
+from pgm.tables import LogTables, expand
 
 __all__ = ["Sampler", "draw_samples"]
 
@@ -67,30 +67,29 @@ def draw_samples(
 ) -> np.ndarray:
     """``num`` joint samples (value indices ``(num, n)``) from p(x)^(1/T) ∝ exp(Σ φ / T)."""
     n = len(tables.sizes)
-    live: list[tuple[frozenset, np.ndarray]] = [
-        (frozenset(axes), t / temperature) for axes, t in zip(tables.axes, tables.tables)
+    live: list[tuple[tuple[int, ...], np.ndarray]] = [
+        (axes, t / temperature) for axes, t in zip(tables.axes, tables.tables)
     ]
-    conditionals: list[tuple[int, np.ndarray]] = []
+    conditionals: list[tuple[int, tuple[int, ...], np.ndarray]] = []
     for v in order:
-        bucket = [t for s, t in live if v in s]
-        scope = frozenset().union(*(s for s, _ in live if v in s)) - {v}
-        live = [(s, t) for s, t in live if v not in s]
+        bucket = [(a, t) for a, t in live if v in a]
+        live = [(a, t) for a, t in live if v not in a]
         if not bucket:
-            shape = [1] * n
-            shape[v] = tables.sizes[v]
-            bucket = [np.zeros(shape)]
-        combined = bucket[0]
-        for t in bucket[1:]:
-            combined = combined + t
-        m = combined.max(axis=v, keepdims=True)
-        message = m + np.log(np.exp(combined - m).sum(axis=v, keepdims=True))
-        conditionals.append((v, np.moveaxis(combined, v, -1)))
-        live.append((scope, message))
+            bucket = [((v,), np.zeros(tables.sizes[v]))]
+        axes = tuple(sorted({i for a, _ in bucket for i in a}))
+        combined = expand(bucket[0][1], bucket[0][0], axes)
+        for a, t in bucket[1:]:
+            combined = combined + expand(t, a, axes)
+        j = axes.index(v)
+        m = combined.max(axis=j, keepdims=True)
+        message = (m + np.log(np.exp(combined - m).sum(axis=j, keepdims=True))).squeeze(j)
+        others = axes[:j] + axes[j + 1 :]
+        conditionals.append((v, others, np.moveaxis(combined, j, -1)))
+        live.append((others, message))
     cfg = np.zeros((num, n), dtype=np.intp)
-    for v, cond in reversed(conditionals):
-        others = [i for i in range(n) if i != v]
-        key = tuple(cfg[:, i] if cond.shape[j] > 1 else 0 for j, i in enumerate(others))
-        logits = np.broadcast_to(cond[key + (slice(None),)], (num, tables.sizes[v]))
+    for v, others, cond in reversed(conditionals):
+        logits = cond[tuple(cfg[:, a] for a in others) + (slice(None),)]
+        logits = np.broadcast_to(logits, (num, tables.sizes[v]))
         gumbel = -np.log(-np.log(rng.uniform(1e-300, 1.0, size=logits.shape)))
         cfg[:, v] = np.argmax(logits + gumbel, axis=1)
     return cfg

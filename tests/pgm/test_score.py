@@ -18,7 +18,5 @@ def test_score_is_the_sum_over_factors(graph_case):
     rng = np.random.default_rng(seed)
     idx = np.array([rng.integers(0, s) for s in graph.sizes])
     tables = evaluate(graph, context)
-    by_hand = sum(
-        t[tuple(idx[i] if t.shape[i] > 1 else 0 for i in range(len(idx)))] for t in tables.tables
-    )
+    by_hand = sum(t[tuple(idx[a] for a in axes)] for axes, t in zip(tables.axes, tables.tables))
     assert score(graph, graph.assignment_of(idx), context) == pytest.approx(by_hand, abs=1e-5)

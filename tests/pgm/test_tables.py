@@ -19,12 +19,19 @@ def graph():
     )
 
 
-def test_tables_are_in_broadcast_form(graph):
+def test_tables_span_their_axes_in_declaration_order(graph):
     tables = evaluate(graph, {"E": 0.1})
     assert tables.axes == ((0, 1), (0, 1))
     # the (b, a) table is transposed to declaration order (a, b)
     np.testing.assert_array_equal(tables.tables[0], np.arange(6.0).reshape(2, 3).T)
     assert tables.tables[1].shape == (3, 2)
+
+
+def test_expand_inserts_unit_axes():
+    from pgm.tables import expand
+
+    t = np.arange(6.0).reshape(2, 3, 1)
+    assert expand(t, (1, 4), (0, 1, 2, 4)).shape == (1, 2, 1, 3, 1)
 
 
 def test_score_sums_the_tables(graph):

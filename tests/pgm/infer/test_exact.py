@@ -68,3 +68,21 @@ def test_chain_elimination_stays_within_largest_factor_times_k():
     # a max-out over a 6x6 table with k lists gives at most 36 * 16 entries before truncation
     assert result.stats["largest_table"] <= 36 * 16
     assert len(result) == 16
+
+
+def test_exact_serves_a_long_chain_that_no_array_could_hold():
+    rng = np.random.default_rng(1)
+    n = 90
+    variables = [Variable(f"v{i}", [0, 1, 2]) for i in range(n)]
+    factors = [
+        TabularFactor(f"p{i}", [f"v{i}", f"v{i + 1}"], rng.normal(size=(3, 3)))
+        for i in range(n - 1)
+    ]
+    graph = FactorGraph(variables, factors)
+    got = infer(graph, None, 3, "exact")
+    # Viterbi by hand (max-sum dynamic programme) for the best total
+    best = np.zeros(3)
+    for f in factors:
+        best = (best[:, None] + f.log_potential).max(axis=0)
+    assert got.log_potentials[0] == pytest.approx(best.max())
+    assert np.all(np.diff(got.log_potentials) <= 0) and len(got) == 3

@@ -24,3 +24,14 @@ def test_pyro_top_k_starts_with_the_map_and_is_seeded(graph_case):
     np.testing.assert_array_equal(a.indices[0], exact.indices[0])
     np.testing.assert_array_equal(a.indices, b.indices)
     assert 1 <= len(a) <= 4
+
+
+def test_pyro_refuses_graphs_beyond_torch_dims():
+    import pytest
+
+    from pgm import FactorGraph, SpecError, TabularFactor, Variable
+
+    variables = [Variable(f"v{i}", [0, 1]) for i in range(61)]
+    graph = FactorGraph(variables, [TabularFactor("u", ["v0"], [0.0, 1.0])])
+    with pytest.raises(SpecError, match="pyro serves at most 60"):
+        infer(graph, None, 1, "pyro")
