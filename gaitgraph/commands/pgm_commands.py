@@ -58,8 +58,8 @@ def load_cli_graph(name: str, weights: str | None, *, need_weights: bool = True)
     if name in PRESETS:
         models = _models_dir()
         spec_file = models / f"{name}.json" if models else None
-        if weights is None and spec_file is not None and spec_file.is_file():
-            return pgm.load_graph(spec_file)
+        if spec_file is not None and spec_file.is_file():
+            return pgm.load_graph(spec_file, weights, require_weights=need_weights)
         from cpg import DEFAULT_DOMAINS
 
         build = pgm.fig5_graph if name == "fig5" else pgm.kent2021_graph

@@ -133,6 +133,49 @@ def test_infer_fig5_top16(capsys, models_present):
         assert "no trained weights for 'fig5'" in err
 
 
+def test_infer_kent2021_has_no_d(capsys):
+    code, out, _ = run(
+        ["infer", "--graph", "kent2021", "--context", "E=0.05", "--context", "B=-0.2", "--json"],
+        capsys,
+    )
+    assert code == 0
+    assert set(json.loads(out)["candidates"][0]["assignment"]) == {
+        "k2",
+        "k3",
+        "k4",
+        "k5",
+        "k6",
+        "a1",
+        "a2",
+        "b",
+        "h",
+    }
+
+
+def test_preset_with_explicit_weights(tmp_path, capsys, models_present):
+    if models_present:
+        pytest.skip("a trained fig5 spec ships; this covers the untrained preset path")
+    from cpg import DEFAULT_DOMAINS
+    from pgm import fig5_graph
+    from pgm.spec import save_weights
+
+    graph = fig5_graph({k: list(v) for k, v in DEFAULT_DOMAINS.items()}, seed=5)
+    save_weights(graph, tmp_path / "w.safetensors")
+    args = ["infer", "--graph", "fig5", "--top-k", "2", "--context", "E=0.02", "--context", "B=0.1"]
+    code, out, err = run([*args, "--weights", str(tmp_path / "w.safetensors"), "--json"], capsys)
+    assert code == 0 and "no trained weights" not in err
+    from pgm import infer
+
+    want = infer(graph, {"E": 0.02, "B": 0.1}, 2)
+    got = [c["log_potential"] for c in json.loads(out)["candidates"]]
+    np.testing.assert_allclose(got, want.log_potentials)
+
+
+def test_missing_context_exits_2(capsys):
+    code, _, err = run(["infer", "--graph", "fig5", "--context", "E=0.02"], capsys)
+    assert code == 2 and "no value given for ['B']" in err
+
+
 def test_infer_particles_match_the_library(tmp_path, capsys):
     from pgm import Context, graph_from_spec, infer, load_graph, save_graph
 
