@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
 from cpg.convergence import stable_mask
-from cpg.dynamics import OscillatorBatch, broadcast_state, integrate
+from cpg.dynamics import OscillatorBatch, broadcast_state
 from cpg.geometry import point_at_phase
 from cpg.params import GaitParams
+from cpg.stepper import advance_network
 
 __all__ = ["CPG", "CPGDivergenceError"]
 
@@ -77,16 +80,22 @@ class CPG:
     def advance(self, duration_s: float) -> np.ndarray:
         """Integrate for ``duration_s`` s (sub-steps <= config.dt_s); returns the new state.
 
+        Runs the compiled float64 stepper of :mod:`cpg.stepper` (the same arithmetic as
+        :func:`cpg.dynamics.integrate`, without its per-call Python overhead).
+
         Raises CPGDivergenceError if the state becomes non-finite (never for the
         default settings from a finite state; see docs/cpg.md).
         """
-        z, _ = integrate(self._state, self._batch, duration_s, self.formulation, self.config)
+        duration_s = float(duration_s)
+        if not math.isfinite(duration_s) or duration_s < 0.0:
+            raise ValueError(f"duration_s must be a finite number >= 0 s, got {duration_s!r}")
+        z = advance_network(self._state, self._batch, self.formulation, self.config, duration_s)
         if not np.all(np.isfinite(z)):
             raise CPGDivergenceError(
                 f"CPG state diverged within {duration_s!r} s under {self._params!r}"
             )
-        self._state = z[0]
-        self.time_s += float(duration_s)
+        self._state = z
+        self.time_s += duration_s
         return self.state
 
     def set_params(self, params: GaitParams) -> None:

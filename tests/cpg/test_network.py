@@ -30,6 +30,18 @@ def test_advance_sub_steps_like_integrate_and_keeps_time():
     np.testing.assert_allclose(coarse.state, expected[0], atol=1e-12)
 
 
+@pytest.mark.parametrize("formulation", ["proposed", "legacy"])
+@pytest.mark.parametrize("d", [2.0, 8.0, 3.5])
+def test_compiled_stepper_matches_the_numpy_reference(formulation, d):
+    p = GaitParams.for_gait("wave", d=d, a1=0.05, a2=0.15, b=0.2)
+    z0 = np.random.default_rng(int(d * 10)).uniform(-0.2, 0.2, (6, 2))
+    cpg = CPG(p, formulation=formulation, state=z0)
+    for _ in range(120):
+        cpg.advance(1.0 / 240.0)
+    expected, _ = integrate(z0, [p], 0.5, formulation)
+    np.testing.assert_allclose(cpg.state, expected[0], rtol=1e-9, atol=1e-10)
+
+
 def test_set_params_keeps_the_state_and_converges_to_the_new_gait():
     cpg = CPG(GaitParams.for_gait("tripod"))
     before = cpg.state
