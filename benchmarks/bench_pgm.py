@@ -107,7 +107,7 @@ def main() -> None:
         gap = f"   mean top-1 regret {regret[name]:.2e} nats" if name in regret else ""
         print(f"  {name:<36} {100 * frac:7.1f} %{goal}{gap}")
     largest = ref16[0].stats["largest_table"]
-    print(f"exact top-16 largest intermediate table: {largest} entries (joint: {graph.joint_size})")
+    print(f"exact top-16 peak intermediate array: {largest} entries (joint: {graph.joint_size})")
     enum = pgm.make_backend("enumerate")
     same = all(
         np.array_equal(pgm.search(enum, graph, t, 16).indices, r.indices)

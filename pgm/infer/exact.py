@@ -39,16 +39,17 @@ class Exact:
         indices, largest = kbest_max_product(tables, order, top_k)
         return indices, {
             "elimination_order": [graph.variables[i].name for i in order],
-            "largest_table": largest,
+            "largest_table": largest,  # peak intermediate array, entries
         }
 
 
 class _Node:
     """An intermediate factor: values ``(sizes of axes..., K)`` plus how it was made."""
 
-    __slots__ = ("values", "axes", "kind", "children", "bp", "var")
+    __slots__ = ("values", "axes", "kind", "children", "bp", "var", "peak")
 
     def __init__(self, values, axes, kind="leaf", children=(), bp=None, var=-1):
+        self.peak = values.size  # largest array built to make this node (entries)
         self.values = values
         self.axes = axes
         self.kind = kind
@@ -75,7 +76,9 @@ def _product(a: _Node, b: _Node, k: int) -> _Node:
     s = va[..., :, None] + vb[..., None, :]
     s = s.reshape(*s.shape[:-2], ka * kb)
     vals, pos = _top(s, k)
-    return _Node(vals, axes, "product", (a, b), (pos // kb, pos % kb))
+    node = _Node(vals, axes, "product", (a, b), (pos // kb, pos % kb))
+    node.peak = s.size
+    return node
 
 
 def _maxout(c: _Node, v: int, k: int) -> _Node:
@@ -114,7 +117,11 @@ def _trace(root: _Node, cfg: np.ndarray, slots: np.ndarray) -> None:
 
 
 def kbest_max_product(tables: LogTables, order: tuple[int, ...], k: int) -> tuple[np.ndarray, int]:
-    """The ``k`` best joint assignments (value indices ``(≤k, n)``) and the largest table size."""
+    """The ``k`` best joint assignments (value indices ``(≤k, n)``) and the peak array size.
+
+    The peak counts the entries of the largest array built, including a pairwise
+    product before its truncation to ``k``.
+    """
     n = len(tables.sizes)
     live = [_Node(t[..., None], axes) for axes, t in zip(tables.axes, tables.tables)]
     covered = {a for node in live for a in node.axes}
@@ -129,12 +136,14 @@ def kbest_max_product(tables: LogTables, order: tuple[int, ...], k: int) -> tupl
         cur = bucket[0]
         for other in bucket[1:]:
             cur = _product(cur, other, k)
-            largest = max(largest, cur.values.size)
+            largest = max(largest, cur.peak)
+        largest = max(largest, cur.values.size)
         cur = _maxout(cur, v, k)
         live.append(cur)
     root = live[0]
     for other in live[1:]:
         root = _product(root, other, k)
+        largest = max(largest, root.peak)
     scores = root.values.reshape(-1)
     slots = np.flatnonzero(np.isfinite(scores))
     cfg = np.zeros((slots.size, n), dtype=np.intp)
