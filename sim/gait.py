@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.kinematics import LegKinematics
+from sim.kinematics import LegKinematics, oscillators_to_joints
 from sim.robot import RobotModel
 
 __all__ = ["ContactStats", "GaitDriver", "MotorSettings"]
@@ -99,7 +99,8 @@ class GaitDriver:
         self.motor = motor
         self.terrain_bodies = tuple(terrain_bodies)
         self.contacts = ContactStats()
-        self.joint_offsets = np.zeros(18)  # added to every target (encoder drift), rad
+        self._joint_offsets = np.zeros(18)
+        self._has_offsets = False
         self._targets = np.empty(18)
         self._body = robot.body_id
         self._joints = list(robot.joint_indices)
@@ -115,11 +116,23 @@ class GaitDriver:
         self._set_motors = pybullet.setJointMotorControlArray
         self._contacts = pybullet.getContactPoints
 
+    @property
+    def joint_offsets(self) -> np.ndarray:
+        """(18,) offsets added to every joint target (encoder drift), rad (a copy)."""
+        return self._joint_offsets.copy()
+
+    @joint_offsets.setter
+    def joint_offsets(self, value) -> None:
+        offsets = np.asarray(value, dtype=float).reshape(18)
+        self._joint_offsets = offsets.copy()
+        self._has_offsets = bool(np.any(offsets != 0.0))
+
     def joint_targets(self) -> np.ndarray:
         """(18,) joint targets of the current CPG state, rad (a view, overwritten next step)."""
-        self.kinematics.oscillators_to_joints(self.cpg.state, self.cpg.params.h, self._targets)
-        if self.joint_offsets.any():
-            self._targets += self.joint_offsets
+        cpg = self.cpg
+        oscillators_to_joints(self.kinematics, cpg.state, cpg.params.h, self._targets)
+        if self._has_offsets:
+            self._targets += self._joint_offsets
         return self._targets
 
     def place(self, position_xy, yaw: float) -> None:

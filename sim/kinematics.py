@@ -158,8 +158,14 @@ def oscillators_to_joints(
 ) -> np.ndarray:
     """Module-level form of :meth:`LegKinematics.oscillators_to_joints`."""
     k = kinematics
+    if not (
+        isinstance(state, np.ndarray) and state.dtype == np.float64 and state.flags.c_contiguous
+    ):
+        state = np.ascontiguousarray(state, dtype=np.float64)
+    if state.shape != (6, 2) or out.shape != (18,):
+        raise ValueError(f"state must be (6, 2) and out (18,), got {state.shape}, {out.shape}")
     return _oscillators_to_joints(
-        np.ascontiguousarray(state, dtype=np.float64),
+        state,
         k._nominal,
         float(height_m),
         k._mount,

@@ -65,3 +65,8 @@ def test_compiled_oscillator_path_equals_cpg_foot_targets_plus_ik():
         expected, _ = kin.inverse(feet)
         got = kin.oscillators_to_joints(state, h)
         np.testing.assert_allclose(got.reshape(6, 3), expected, atol=1e-12)
+
+
+def test_compiled_path_checks_shapes():
+    with pytest.raises(ValueError, match="state"):
+        LegKinematics().oscillators_to_joints(np.zeros((5, 2)), 0.2)
