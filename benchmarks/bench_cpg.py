@@ -32,7 +32,7 @@ from cpg.dynamics import OscillatorBatch, broadcast_state  # noqa: E402
 from cpg.fast import fast_convergence_times  # noqa: E402
 
 N_CANDIDATES = 1000
-RUNS = 9
+RUNS = 15
 SEED = 0
 
 
@@ -81,7 +81,10 @@ def main() -> None:
     print(f"T_P of {N_CANDIDATES} candidates x 6 oscillators, horizon {config.horizon_s:g} s,")
     print(f"dt {config.dt_s:.6g} s, dwell {config.dwell_s:g} s, seed {SEED}, numba threads 1")
     print(f"  fast path (numba float32): median wall {wall * 1e3:.2f} ms, CPU {cpu * 1e3:.2f} ms")
-    print(f"    over {RUNS} runs (min wall {min(walls) * 1e3:.2f} ms); goal <= 10 ms")
+    print(
+        f"    over {RUNS} runs (min wall {min(walls) * 1e3:.2f} ms, min CPU "
+        f"{min(cpus) * 1e3:.2f} ms); goal <= 10 ms"
+    )
     print(
         f"  integrated {work / 1e6:.2f} M oscillator-steps ({work / full:.0%} of the "
         f"{full / 1e6:.2f} M without early stopping): {work / cpu / 1e6:.0f} M osc-steps/s"

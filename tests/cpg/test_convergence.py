@@ -4,9 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cpg import (
     CPG,
+    PARAM_NAMES,
     CPGConfig,
     GaitParams,
     candidate_scores,
@@ -142,5 +145,32 @@ def test_scores_reject_bad_input():
     [("dt_s", 0.0), ("gamma", -1.0), ("period_s", math.nan), ("eps_h", 0.0), ("horizon_s", -1.0)],
 )
 def test_config_validation_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        CPGConfig(**{field: value})
+
+
+@given(
+    row=st.integers(0, 3),
+    name=st.sampled_from(PARAM_NAMES),
+    value=st.one_of(st.floats(max_value=0.0), st.sampled_from([math.nan, math.inf, -math.inf])),
+)
+@settings(max_examples=100, deadline=None)
+def test_invalid_candidate_arrays_raise_value_error_naming_row_and_field(row, name, value):
+    if name.startswith("k") or name == "d":
+        value = math.nan if name.startswith("k") else min(value, 0.5)
+    cands = np.array([GaitParams.for_gait().to_array()] * 4)
+    cands[row, PARAM_NAMES.index(name)] = value
+    with pytest.raises(ValueError, match=rf"candidates\[{row}\]: {name} must"):
+        convergence_times(np.zeros((6, 2)), cands)
+
+
+@given(
+    field=st.sampled_from(
+        ["period_s", "dt_s", "gamma", "coupling_gain", "eps_h", "eps_theta", "horizon_s"]
+    ),
+    value=st.one_of(st.floats(max_value=-1e-9), st.sampled_from([math.nan, math.inf])),
+)
+@settings(max_examples=100, deadline=None)
+def test_invalid_config_raises_value_error_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         CPGConfig(**{field: value})
