@@ -5,7 +5,7 @@ import pytest
 
 from pgm import FactorGraph, TabularFactor, Variable, infer
 
-TOP_K = (1, 5)
+TOP_K = (1, 5, 16)
 
 
 @pytest.mark.parametrize("top_k", TOP_K, ids=lambda k: f"top{k}")
