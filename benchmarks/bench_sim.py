@@ -4,7 +4,8 @@
 (b) a full baseline episode on path 1 over that terrain (CPG, IK, motors, contacts,
     pure pursuit, perception, replanning), and (b)/(a);
 
-plus the per-step cost of the control pieces and the peak memory of this process.
+plus the per-step cost of the control pieces and the peak memory of a worker. (a) and (b)
+are measured interleaved, best of three (the machine may be shared).
 Goals: (b) >= 40x real time and >= 85% of (a); <= 400 MB per worker.
 Run: .venv/bin/python benchmarks/bench_sim.py
 """
@@ -26,9 +27,15 @@ from sim.robot import load_robot
 from sim.terrain import TerrainConfig, make_terrain
 
 SIM_SECONDS = 10.0
+REPEATS = 3
 
 
-def raw_stepping(terrain_config: TerrainConfig) -> float:
+def _clocks() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def raw_stepping(terrain_config: TerrainConfig) -> tuple[float, float]:
+    """(wall, CPU) real-time factors."""
     settings = SimSettings()
     client = make_client(settings)
     make_terrain(terrain_config, builtin_path(1)).build(client)
@@ -50,12 +57,12 @@ def raw_stepping(terrain_config: TerrainConfig) -> float:
     steps = int(SIM_SECONDS / settings.time_step_s)
     for _ in range(240):
         client.stepSimulation()
-    t0 = time.perf_counter()
+    wall0, cpu0 = _clocks()
     for _ in range(steps):
         client.stepSimulation()
-    wall = time.perf_counter() - t0
+    wall1, cpu1 = _clocks()
     client.disconnect()
-    return SIM_SECONDS / wall
+    return SIM_SECONDS / (wall1 - wall0), SIM_SECONDS / (cpu1 - cpu0)
 
 
 def control_costs() -> dict[str, float]:
@@ -81,7 +88,8 @@ def control_costs() -> dict[str, float]:
     return {k: 1e6 * v / n for k, v in costs.items()}
 
 
-def episode(control_period_steps: int) -> tuple[float, dict]:
+def episode(control_period_steps: int) -> tuple[float, float, dict]:
+    """(wall, CPU) real-time factors of the whole episode (set-up included), and facts."""
     config = EpisodeConfig(
         path=builtin_path(1),
         controller="baseline",
@@ -90,27 +98,48 @@ def episode(control_period_steps: int) -> tuple[float, dict]:
         control_period_steps=control_period_steps,
     )
     run_episode(EpisodeConfig(path=builtin_path(1), time_limit_s=0.5))  # warm the caches
+    wall0, cpu0 = _clocks()
     result = run_episode(config)
-    t = result.timings
-    return t["sim_s"] / t["wall_s"], {
-        "success": result.success,
-        "sim_s": round(t["sim_s"], 2),
-        "crosstrack_mean_m": round(result.crosstrack_mean_m, 4),
-        "obstacles": result.obstacles,
-    }
+    wall1, cpu1 = _clocks()
+    sim_s = result.timings["sim_s"]
+    return (
+        sim_s / (wall1 - wall0),
+        sim_s / (cpu1 - cpu0),
+        {
+            "success": result.success,
+            "sim_s": round(sim_s, 2),
+            "crosstrack_mean_m": round(result.crosstrack_mean_m, 4),
+            "obstacles": result.obstacles,
+        },
+    )
 
 
 def main() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     terrain = TerrainConfig(kind="ramp_along_path", seed=0)
-    raw = raw_stepping(terrain)
-    print(f"(a) raw stepping, standing robot, evaluation terrain: {raw:6.1f}x real time")
-    rtf, info = episode(1)
-    print(f"(b) baseline episode, path 1, evaluation terrain:    {rtf:6.1f}x real time  {info}")
-    print(f"(b)/(a) = {rtf / raw:.2f}   (goals: (b) >= 40x, (b)/(a) >= 0.85)")
+    # interleaved, best of 3: the machine is shared, the best run is the least disturbed
+    raws, runs = [], []
+    for _ in range(REPEATS):
+        raws.append(raw_stepping(terrain))
+        runs.append(episode(1))
+    raw_wall, raw_cpu = max(r[0] for r in raws), max(r[1] for r in raws)
+    ep_wall, ep_cpu = max(r[0] for r in runs), max(r[1] for r in runs)
+    info = runs[0][2]
+    print("real-time factors, best of 3: by wall clock / by this process's CPU time")
+    print(
+        f"(a) raw stepping, standing robot, evaluation terrain: {raw_wall:5.1f}x / {raw_cpu:5.1f}x"
+    )
+    print(f"(b) baseline episode, path 1, evaluation terrain:    {ep_wall:5.1f}x / {ep_cpu:5.1f}x")
+    print(f"    {info}")
+    print(
+        f"(b)/(a) = {ep_wall / raw_wall:.2f} / {ep_cpu / raw_cpu:.2f}"
+        "   (goals: (b) >= 40x, (b)/(a) >= 0.85)"
+    )
     for k in (2, 4):
-        rtf_k, _ = episode(k)
-        print(f"    same episode, CPG/IK every {k} physics steps:     {rtf_k:6.1f}x real time")
+        wall_k, cpu_k, _ = episode(k)
+        print(
+            f"    same episode, CPG/IK every {k} physics steps:     {wall_k:5.1f}x / {cpu_k:5.1f}x"
+        )
     costs = control_costs()
     print("per-step costs (us): " + ", ".join(f"{k[:-3]} {v:.1f}" for k, v in costs.items()))
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
