@@ -8,9 +8,10 @@ this is the literal "first time it holds", which for d = 8 often catches a passi
 zero of the phase error, see docs/cpg.md). Candidates with no T_P <= horizon get
 ``inf``, as do candidates that diverge (NaN, blow-up).
 
-Backends, chosen by name: ``numpy`` (float64 reference, both formulations) and
-``numba`` (float32 compiled kernel, see :mod:`cpg.fast`); ``auto`` takes numba where it
-applies.
+Backends, chosen by name: ``numpy`` (float64 reference, both formulations), ``numba``
+(float32 SIMD kernel over candidates, proposed only, see :mod:`cpg.fast`) and ``numba64``
+(float64 compiled, one candidate at a time, both formulations, see :mod:`cpg.stepper`);
+``auto`` takes ``numba`` for the proposed formulation and ``numba64`` for the legacy one.
 """
 
 from __future__ import annotations
@@ -111,8 +112,20 @@ def _numba_convergence_times(
     return fast_convergence_times(z, batch, formulation, config)
 
 
+def _numba64_convergence_times(
+    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
+) -> np.ndarray:
+    from cpg.stepper import compiled_convergence_times
+
+    return compiled_convergence_times(z, batch, formulation, config)
+
+
 #: name -> T_P implementation ``(z (N,6,2), batch, formulation, config) -> (N,)``.
-BACKENDS = {"numpy": _numpy_convergence_times, "numba": _numba_convergence_times}
+BACKENDS = {
+    "numpy": _numpy_convergence_times,
+    "numba": _numba_convergence_times,
+    "numba64": _numba64_convergence_times,
+}
 
 
 def convergence_times(
@@ -131,7 +144,7 @@ def convergence_times(
     """
     check_formulation(formulation)
     if backend == "auto":
-        backend = "numba" if formulation == "proposed" else "numpy"
+        backend = "numba" if formulation == "proposed" else "numba64"
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {sorted(BACKENDS)} or 'auto', got {backend!r}")
     batch = (

@@ -1,10 +1,13 @@
-"""Compiled float64 stepping of one six-oscillator network, for ``CPG.advance``.
+"""Compiled float64 stepping of six-oscillator networks, one at a time.
 
 The simulator advances one network by 1/240 s every physics step; the numpy reference
-(:func:`cpg.dynamics.integrate`) spends ~150 us of Python overhead per such call. This
-kernel runs the same float64 arithmetic (Eq. 2-5, the legacy penalty, the midpoint rule
+(:func:`cpg.dynamics.integrate`) spends ~150 us of Python overhead per such call. These
+kernels run the same float64 arithmetic (Eq. 2-5, the legacy penalty, the midpoint rule
 with the coupling held over a step, the gain cap and the tie-break) in a few
-microseconds; ``tests/cpg/test_network.py`` checks it against the reference.
+microseconds: ``advance_network`` behind ``CPG.advance`` and
+``compiled_convergence_times``, the ``numba64`` T_P backend (both formulations).
+``tests/cpg/test_network.py`` and ``tests/cpg/test_fast.py`` check them against the
+reference.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from numba import njit
 from cpg.config import CPGConfig
 from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD, OscillatorBatch
 
-__all__ = ["advance_network"]
+__all__ = ["advance_network", "compiled_convergence_times"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -72,43 +75,142 @@ def _point(theta, a, b, d):
 
 
 @njit(cache=True)
+def _phases(z, a, b, d, theta):
+    for i in range(6):
+        theta[i] = _phase(z[i, 0], z[i, 1], a[i], b[i], d)
+
+
+@njit(cache=True)
+def _step(z, theta, a, b, d, k, omega, legacy, gamma, gain_c, lam, dt, tie, factor, extra):
+    """One midpoint step of z (6, 2) in place; theta (6,) are the phases at its start."""
+    for i in range(6):
+        if legacy:
+            ex = 0.0
+            ey = 0.0
+            for j in ((i + 5) % 6, (i + 1) % 6):
+                px, py = _point(theta[j] + k[i] - k[j], a[i], b[i], d)
+                ex += px - z[i, 0]
+                ey += py - z[i, 1]
+            factor[i] = 1.0
+            extra[i, 0] = lam * ex
+            extra[i, 1] = lam * ey
+        else:
+            delta = k[i] + theta[0] - theta[i]
+            delta = delta - _TWO_PI * math.floor((delta + math.pi - tie) / _TWO_PI)
+            factor[i] = math.exp(gain_c * delta)
+            extra[i, 0] = 0.0
+            extra[i, 1] = 0.0
+    for i in range(6):
+        x = z[i, 0]
+        y = z[i, 1]
+        vx, vy = _velocity(x, y, a[i], b[i], d, factor[i], omega, gamma, dt)
+        xm = x + 0.5 * dt * (vx + extra[i, 0])
+        ym = y + 0.5 * dt * (vy + extra[i, 1])
+        vx, vy = _velocity(xm, ym, a[i], b[i], d, factor[i], omega, gamma, dt)
+        z[i, 0] = x + dt * (vx + extra[i, 0])
+        z[i, 1] = y + dt * (vy + extra[i, 1])
+
+
+@njit(cache=True)
+def _diverged(z, a, b, limit):
+    for i in range(6):
+        if not abs(z[i, 0] / a[i]) + abs(z[i, 1] / b[i]) <= limit:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _stable(z, theta, a, b, d, k, eps_h, eps_theta):
+    for i in range(6):
+        h = abs(z[i, 0] / a[i]) ** d + abs(z[i, 1] / b[i]) ** d
+        if not abs(1.0 - h) <= eps_h:
+            return False
+        error = math.pi - np.mod(math.pi - (theta[i] - theta[0] - k[i]), _TWO_PI)
+        if not abs(error) <= eps_theta:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _advance(z, a, b, d, k, omega, legacy, gamma, gain_c, lam, dt, steps, limit, tie):
     """Advance z (6, 2) in place by ``steps`` steps of dt; False if it diverged."""
     theta = np.empty(6)
     factor = np.ones(6)
     extra = np.zeros((6, 2))
     for _ in range(steps):
-        for i in range(6):
-            theta[i] = _phase(z[i, 0], z[i, 1], a[i], b[i], d)
-        for i in range(6):
-            if legacy:
-                ex = 0.0
-                ey = 0.0
-                for j in ((i + 5) % 6, (i + 1) % 6):
-                    px, py = _point(theta[j] + k[i] - k[j], a[i], b[i], d)
-                    ex += px - z[i, 0]
-                    ey += py - z[i, 1]
-                extra[i, 0] = lam * ex
-                extra[i, 1] = lam * ey
-            else:
-                delta = k[i] + theta[0] - theta[i]
-                delta = delta - _TWO_PI * math.floor((delta + math.pi - tie) / _TWO_PI)
-                factor[i] = math.exp(gain_c * delta)
-        for i in range(6):
-            x = z[i, 0]
-            y = z[i, 1]
-            vx, vy = _velocity(x, y, a[i], b[i], d, factor[i], omega, gamma, dt)
-            vx += extra[i, 0]
-            vy += extra[i, 1]
-            xm = x + 0.5 * dt * vx
-            ym = y + 0.5 * dt * vy
-            vx, vy = _velocity(xm, ym, a[i], b[i], d, factor[i], omega, gamma, dt)
-            z[i, 0] = x + dt * (vx + extra[i, 0])
-            z[i, 1] = y + dt * (vy + extra[i, 1])
-        for i in range(6):
-            if not abs(z[i, 0] / a[i]) + abs(z[i, 1] / b[i]) <= limit:
-                return False
+        _phases(z, a, b, d, theta)
+        _step(z, theta, a, b, d, k, omega, legacy, gamma, gain_c, lam, dt, tie, factor, extra)
+        if _diverged(z, a, b, limit):
+            return False
     return True
+
+
+@njit(cache=True)
+def _convergence_times(z_all, a_all, b_all, d_all, k_all, omega_all, legacy, gamma, gain_c, lam,
+                       dt, limit, tie, eps_h, eps_theta, n_horizon, n_dwell, t_out):  # fmt: skip
+    """T_P step index per candidate into t_out (-1 = none), same rule as the reference."""
+    theta = np.empty(6)
+    factor = np.ones(6)
+    extra = np.zeros((6, 2))
+    for n in range(z_all.shape[0]):
+        z = z_all[n]
+        a = a_all[n]
+        b = b_all[n]
+        k = k_all[n]
+        d = d_all[n]
+        entry = -1
+        t_out[n] = -1.0
+        for s in range(n_horizon + n_dwell + 1):
+            if _diverged(z, a, b, limit):
+                break
+            _phases(z, a, b, d, theta)
+            if _stable(z, theta, a, b, d, k, eps_h, eps_theta):
+                if entry < 0:
+                    entry = s
+                if s - entry >= n_dwell:
+                    t_out[n] = entry
+                    break
+            else:
+                entry = -1
+                if s >= n_horizon:
+                    break
+            _step(z, theta, a, b, d, k, omega_all[n], legacy, gamma, gain_c, lam, dt, tie,
+                  factor, extra)  # fmt: skip
+
+
+def compiled_convergence_times(
+    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
+) -> np.ndarray:
+    """T_P (N,) in s, float64, either formulation; the backend ``numba64``.
+
+    One candidate after the other (no SIMD): meant for small batches and for the legacy
+    formulation, where it replaces the numpy reference's per-step Python overhead.
+    """
+    from cpg.convergence import stability_steps
+
+    n_horizon, n_dwell = stability_steps(config)
+    steps_out = np.full(len(batch), -1.0)
+    _convergence_times(
+        np.array(z, dtype=np.float64),
+        np.ascontiguousarray(batch.a),
+        np.ascontiguousarray(batch.b),
+        np.ascontiguousarray(batch.d[:, 0]),
+        np.ascontiguousarray(batch.k),
+        np.ascontiguousarray(batch.omega[:, 0]),
+        formulation == "legacy",
+        config.gamma,
+        config.coupling_gain,
+        config.legacy_coupling,
+        config.dt_s,
+        DIVERGENCE_LIMIT,
+        TIE_BREAK_RAD,
+        config.eps_h,
+        config.eps_theta,
+        n_horizon,
+        n_dwell,
+        steps_out,
+    )
+    return np.where(steps_out >= 0.0, steps_out * config.dt_s, np.inf)
 
 
 def advance_network(

@@ -19,7 +19,7 @@ from cpg import (
 )
 
 CONFIG = CPGConfig()
-BACKENDS = ["numpy", "numba"]
+BACKENDS = ["numpy", "numba", "numba64"]
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -97,8 +97,9 @@ def test_nan_state_rows_are_not_converged(backend):
 def test_legacy_runs_on_the_reference_and_numba_refuses_it():
     p = GaitParams.for_gait("wave")
     state = CPG(GaitParams.for_gait("tripod")).state
-    t_p = convergence_times(state, [p], "legacy")  # auto picks numpy for legacy
+    t_p = convergence_times(state, [p], "legacy")  # auto picks numba64 for legacy
     assert t_p.shape == (1,)
+    assert t_p == convergence_times(state, [p], "legacy", backend="numpy")
     with pytest.raises(ValueError, match="proposed"):
         convergence_times(state, [p], "legacy", backend="numba")
     with pytest.raises(ValueError, match="backend"):

@@ -52,3 +52,19 @@ def test_fast_path_with_custom_config_follows_it():
         convergence_times(state, wave, config=slow, backend="numpy"),
         atol=2 * CONFIG.dt_s,
     )
+
+
+@pytest.mark.parametrize("formulation", ["proposed", "legacy"])
+def test_compiled_float64_backend_reproduces_the_reference(formulation):
+    rng = np.random.default_rng(7)
+    cands = _candidates(rng, 60)
+    cands[::3, 0] = 3.5  # a d off the grid as well
+    state = _states("random-state", rng)
+    reference = convergence_times(state, cands, formulation, backend="numpy")
+    compiled = convergence_times(state, cands, formulation, backend="numba64")
+    assert np.isfinite(reference).sum() >= 10
+    # the same float64 arithmetic (bit-identical here; libm may differ elsewhere)
+    assert np.mean(np.isfinite(compiled) == np.isfinite(reference)) >= 0.98
+    both = np.isfinite(compiled) & np.isfinite(reference)
+    assert np.all(np.abs(compiled[both] - reference[both]) <= CONFIG.dt_s + 1e-12)
+    assert np.mean(compiled[both] == reference[both]) >= 0.95
