@@ -79,12 +79,17 @@ def evaluate(graph: FactorGraph, context: Context | Mapping[str, float] | None) 
     ctx = check_context(graph, context)
     axes_all: list[tuple[int, ...]] = []
     tables: list[np.ndarray] = []
+    matrices: dict[tuple[str, ...], np.ndarray] = {}  # factors often share their inputs
     for f in graph.factors:
         scope_axes = graph.scope_axes(f)
-        mixed = mix_particles(f.table(ctx.matrix(f.context)), ctx.weights)
+        if f.context not in matrices:
+            matrices[f.context] = ctx.matrix(f.context)
+        mixed = mix_particles(f.table(matrices[f.context]), ctx.weights)
         order = tuple(sorted(range(len(scope_axes)), key=scope_axes.__getitem__))
         axes_all.append(tuple(scope_axes[i] for i in order))
-        tables.append(np.ascontiguousarray(np.transpose(mixed, order)))
+        if order != tuple(range(len(order))):
+            mixed = np.ascontiguousarray(np.transpose(mixed, order))
+        tables.append(mixed)
     return LogTables(sizes=graph.sizes, axes=tuple(axes_all), tables=tuple(tables))
 
 
