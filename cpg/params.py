@@ -224,7 +224,15 @@ def validate_param_array(values: object, name: str = "candidates") -> np.ndarray
 
     Raises ``ValueError`` naming the first bad field (and its row) otherwise.
     """
-    arr = np.asarray(values, dtype=np.float64)
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be an (N, {len(PARAM_NAMES)}) array of numbers in order "
+            f"{PARAM_NAMES} or a sequence of GaitParams"
+        ) from None
+    if arr.size == 0:
+        arr = arr.reshape(0, len(PARAM_NAMES))
     if arr.ndim != 2 or arr.shape[1] != len(PARAM_NAMES):
         raise ValueError(
             f"{name} must have shape (N, {len(PARAM_NAMES)}) in order {PARAM_NAMES}, "

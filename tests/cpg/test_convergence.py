@@ -175,3 +175,14 @@ def test_invalid_candidate_arrays_raise_value_error_naming_row_and_field(row, na
 def test_invalid_config_raises_value_error_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         CPGConfig(**{field: value})
+
+
+def test_candidates_of_the_wrong_kind_are_value_errors():
+    state = np.zeros((6, 2))
+    assert convergence_times(state, []).shape == (0,)
+    with pytest.raises(ValueError, match="candidates"):
+        convergence_times(state, [GaitParams.for_gait(), np.zeros(10)])
+    with pytest.raises(ValueError, match="candidates"):
+        convergence_times(state, [["a"] * 10])
+    with pytest.raises(ValueError, match="shape"):
+        convergence_times(state, np.zeros((3, 9)))
