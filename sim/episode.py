@@ -89,7 +89,8 @@ class EpisodeConfig:
     replan_period_s       controller period                           1 s
     perception            ``ground_truth`` or ``depth_camera``        ``ground_truth``
     perception_noise_m    std of ground-truth noise on E              0 m
-    lookahead_m           pure pursuit lookahead                      1.0 m
+    lookahead_m           pure pursuit lookahead (None = the          None
+                          ``PurePursuitConfig`` default)
     goal_tolerance_m      success radius around the path's end        0.3 m
     start_position_std_m  seeded start offset (std, each of x, y)     0.02 m
     start_yaw_std_rad     seeded start heading offset (std)           0.035 rad (2 deg)
@@ -116,7 +117,7 @@ class EpisodeConfig:
     replan_period_s: float = 1.0
     perception: str = "ground_truth"
     perception_noise_m: float = 0.0
-    lookahead_m: float = 1.0
+    lookahead_m: float | None = None
     goal_tolerance_m: float = 0.3
     start_position_std_m: float = 0.02
     start_yaw_std_rad: float = 0.035
@@ -141,7 +142,11 @@ class EpisodeConfig:
             raise ValueError("EpisodeConfig.path: expected a sim.paths.Path")
         if self.perception not in PERCEPTIONS:
             raise ValueError(f"EpisodeConfig.perception: expected one of {PERCEPTIONS}")
-        for name in ("time_limit_s", "replan_period_s", "lookahead_m", "goal_tolerance_m"):
+        if self.lookahead_m is not None and not (
+            math.isfinite(self.lookahead_m) and self.lookahead_m > 0
+        ):
+            raise ValueError("EpisodeConfig.lookahead_m must be a positive finite number")
+        for name in ("time_limit_s", "replan_period_s", "goal_tolerance_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"EpisodeConfig.{name} must be a positive finite number")
@@ -419,7 +424,10 @@ def run_episode(
     if terrain_cfg.seed is None:
         terrain_cfg = replace(terrain_cfg, seed=_derived_seed(config.seed, 1))
     terrain = make_terrain(terrain_cfg, path)
-    pursuit = PurePursuit(path, PurePursuitConfig(lookahead_m=config.lookahead_m))
+    pursuit_config = PurePursuitConfig()
+    if config.lookahead_m is not None:
+        pursuit_config = PurePursuitConfig(lookahead_m=config.lookahead_m)
+    pursuit = PurePursuit(path, pursuit_config)
     perception = _make_perception(config, terrain)
     run = _Run(
         config.sim, config.motor, config.geometry, terrain, config.cpg_config,

@@ -162,7 +162,7 @@ def build_episode_configs(settings: dict[str, Any]) -> list:
                             time_limit_s=float(settings["time_limit_s"]),
                             replan_period_s=float(settings["replan_period_s"]),
                             perception=settings["perception"],
-                            lookahead_m=float(settings["lookahead_m"]),
+                            lookahead_m=settings["lookahead_m"],
                             control_period_steps=int(settings["control_period_steps"]),
                         )
                     )
@@ -278,7 +278,7 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
         "time_limit_s": table.get("time_limit_s", 60.0),
         "replan_period_s": table.get("replan_period_s", 1.0),
         "perception": table.get("perception", "ground_truth"),
-        "lookahead_m": table.get("lookahead_m", 1.0),
+        "lookahead_m": table.get("lookahead_m"),
         "control_period_steps": table.get("control_period_steps", 1),
         "terrain": dict(table.get("terrain", {})),
     }  # fmt: skip
@@ -353,7 +353,7 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
         "controllers": [controller], "paths": None if path_file else paths,
         "path_file": path_file, "terrains": [terrain], "repeats": 1, "seed": seed,
         "backend": backend, "time_limit_s": time_limit, "replan_period_s": 1.0,
-        "perception": "ground_truth", "lookahead_m": 1.0, "control_period_steps": 1,
+        "perception": "ground_truth", "lookahead_m": None, "control_period_steps": 1,
         "terrain": {},
     }  # fmt: skip
     if time_limit <= 0:
