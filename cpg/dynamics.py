@@ -131,8 +131,9 @@ class OscillatorBatch:
         b = np.repeat(p[:, 8:9], 6, axis=1)
         d = p[:, 0:1].copy()
         k = np.concatenate([np.zeros((n, 1)), p[:, 1:6]], axis=1)
-        perimeters = {v: unit_perimeter(v) for v in np.unique(d)}
-        omega = np.vectorize(perimeters.__getitem__, otypes=[float])(d) / config.period_s
+        omega = np.empty_like(d)
+        for value in set(d[:, 0].tolist()):
+            omega[d == value] = unit_perimeter(value) / config.period_s
         return cls(a=a, b=b, d=d, k=k, omega=omega)
 
     def __len__(self) -> int:

@@ -11,6 +11,7 @@ touch-down at the front, 3 pi/2 mid-stance). See docs/cpg.md.
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import numpy as np
 
@@ -27,6 +28,7 @@ __all__ = [
 ]
 
 TWO_PI = 2.0 * math.pi
+_DEFAULT_SAMPLES = 4096
 
 
 def _split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,14 +122,25 @@ def point_at_phase(theta, a, b, d, r=1.0) -> np.ndarray:
     return np.stack(np.broadcast_arrays(x, y), axis=-1)
 
 
-def unit_perimeter(d: float, samples: int = 4096) -> float:
+def unit_perimeter(d: float, samples: int = _DEFAULT_SAMPLES) -> float:
     """Perimeter (--) of the unit super-ellipse ``|u|^d + |v|^d = 1``.
 
     A polyline through points spaced evenly in polar angle (smooth in the angle for any
-    d >= 1); relative error below 1e-7 at the default sample count.
+    d >= 1); relative error below 1e-7 at the default sample count; exactly 2 pi for d = 2;
+    the values for the default domain (d = 2, 8) are computed once on import.
     """
+    if samples == _DEFAULT_SAMPLES and d in _GRID_PERIMETERS:
+        return _GRID_PERIMETERS[d]
+    return _polyline_perimeter(d, samples)
+
+
+def _polyline_perimeter(d: float, samples: int) -> float:
     psi = np.linspace(0.0, math.pi / 2.0, samples + 1)
     c, s = np.cos(psi), np.sin(psi)
     rho = (c**d + s**d) ** (-1.0 / d)
     seg = np.hypot(np.diff(rho * c), np.diff(rho * s))
     return float(4.0 * seg.sum())
+
+
+# The default domain's shapes, computed once (read-only): 2 pi for the ellipse.
+_GRID_PERIMETERS = MappingProxyType({2.0: TWO_PI, 8.0: _polyline_perimeter(8.0, _DEFAULT_SAMPLES)})
