@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
-from cpg.dynamics import OscillatorBatch, integrate, phase_errors
-from cpg.geometry import point_at_phase, superellipse
+from cpg.dynamics import OscillatorBatch, integrate, wrap_angle
+from cpg.geometry import phase, point_at_phase, superellipse
 from cpg.params import GAIT_OFFSETS, GaitParams
 
 __all__ = ["cpg_figure_data", "plot_cpg"]
@@ -71,7 +71,8 @@ def cpg_figure_data(
     batch = OscillatorBatch.from_params([p3] * runs, config)
     h = superellipse(hist, batch.a, batch.b, batch.d)
     deviation = np.abs(1.0 - h).max(axis=2)
-    errors = np.stack([np.abs(phase_errors(z, batch)).max(axis=1) for z in hist])
+    theta = phase(hist, batch.a, batch.b, batch.d)  # (steps+1, runs, 6)
+    errors = np.abs(wrap_angle(theta - theta[..., :1] - batch.k)).max(axis=2)
     time = np.arange(hist.shape[0]) * (duration_s / (hist.shape[0] - 1))
     after = time >= transient_s
     return {
@@ -128,9 +129,8 @@ def plot_cpg(
     after = time >= data["transient_s"]
     ax = axes[1, 0]
     curve = point_at_phase(psi, FIG3_A, FIG3_B, 2.0)
-    for run in range(hist.shape[1]):
-        for leg in range(6):
-            ax.plot(hist[after, run, leg, 0], hist[after, run, leg, 1], lw=0.8, alpha=0.7)
+    tail = hist[after]  # (steps, runs, 6, 2): one line per run and leg
+    ax.plot(tail[..., 0].reshape(len(tail), -1), tail[..., 1].reshape(len(tail), -1), lw=0.8)
     ax.plot(curve[:, 0], curve[:, 1], "k--", lw=1.5, label="specified, a = 1, b = 2")
     ax.set_aspect("equal")
     ax.set_title(
@@ -141,9 +141,9 @@ def plot_cpg(
     ax.set_ylabel("y")
     ax.legend(loc="upper right", fontsize=8)
     ax = axes[1, 1]
-    for run in range(hist.shape[1]):
-        ax.semilogy(time, np.maximum(data["deviation"][:, run], 1e-7), lw=1.0, color="C0")
-        ax.semilogy(time, np.maximum(data["phase_error"][:, run], 1e-7), lw=1.0, color="C3")
+    every = slice(None, None, 4)  # 60 Hz is plenty for the eye
+    ax.semilogy(time[every], np.maximum(data["deviation"][every], 1e-7), lw=1.0, color="C0")
+    ax.semilogy(time[every], np.maximum(data["phase_error"][every], 1e-7), lw=1.0, color="C3")
     ax.axhline(config.eps_h, color="C0", ls=":", label=f"eps_H = {config.eps_h:g}")
     ax.axhline(config.eps_theta, color="C3", ls=":", label=f"eps_theta = {config.eps_theta:g} rad")
     ax.plot([], [], color="C0", label="max_i |1 - H_i|")

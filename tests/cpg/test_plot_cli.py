@@ -12,34 +12,19 @@ from gaitgraph.cli import main
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def test_figure_data_shows_the_legacy_defect_and_not_the_proposed_one():
-    proposed = cpg_figure_data("proposed", "tripod", seed=0, runs=40)
-    legacy = cpg_figure_data("legacy", "tripod", seed=0, runs=40)
-    assert proposed["runs_off_curve"] == 0
-    assert legacy["runs_off_curve"] >= 1
-    assert legacy["max_deviation_after_transient"] >= 10 * proposed["max_deviation_after_transient"]
-
-
-def test_plot_cpg_writes_a_png_with_json_summary(tmp_path, capsys):
+def test_plot_cpg_writes_a_png_and_shows_the_legacy_defect(tmp_path, capsys):
     out = tmp_path / "cpg.png"
     with pytest.raises(SystemExit) as exc:
-        main(
-            [
-                "plot",
-                "cpg",
-                "--formulation",
-                "legacy",
-                "--gait",
-                "wave",
-                "--out",
-                str(out),
-                "--json",
-            ]
-        )
+        main(["plot", "cpg", "--formulation", "legacy", "--out", str(out), "--json"])
     assert exc.value.code == 0
     assert out.read_bytes()[:8] == PNG
     summary = json.loads(capsys.readouterr().out)
-    assert summary["formulation"] == "legacy" and summary["gait"] == "wave"
+    assert summary["formulation"] == "legacy" and summary["gait"] == "tripod"
+    assert summary["runs_off_curve"] >= 1  # some of the 40 runs end off the curve (Fig. 3a)
+    proposed = cpg_figure_data("proposed", "tripod", seed=0)
+    assert proposed["runs_off_curve"] == 0
+    ratio = summary["max_deviation_after_transient"] / proposed["max_deviation_after_transient"]
+    assert ratio >= 10.0
 
 
 def test_bad_gait_exits_2_with_one_line():
