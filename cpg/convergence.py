@@ -23,8 +23,8 @@ import numpy as np
 from cpg.config import CPGConfig, check_formulation
 from cpg.dynamics import (
     OscillatorBatch,
-    _diverged,
     broadcast_state,
+    diverged_rows,
     phase_errors,
     step,
 )
@@ -69,15 +69,9 @@ def _numpy_convergence_times(
     with np.errstate(all="ignore"):
         for s in range(horizon_steps + dwell_steps + 1):
             idx = np.flatnonzero(active)
-            sub = OscillatorBatch(
-                a=batch.a[idx],
-                b=batch.b[idx],
-                d=batch.d[idx],
-                k=batch.k[idx],
-                omega=batch.omega[idx],
-            )
+            sub = _rows(batch, idx)
             z_active = z[idx]
-            dead = _diverged(z_active, sub)
+            dead = diverged_rows(z_active, sub)
             stable = stable_mask(z_active, sub, config) & ~dead
             starts = stable & (entry[idx] < 0)
             entry[idx[starts]] = s
@@ -94,6 +88,7 @@ def _numpy_convergence_times(
 
 
 def _rows(batch: OscillatorBatch, mask: np.ndarray) -> OscillatorBatch:
+    """The candidates of ``batch`` selected by a boolean mask or index array."""
     return OscillatorBatch(
         a=batch.a[mask], b=batch.b[mask], d=batch.d[mask], k=batch.k[mask], omega=batch.omega[mask]
     )

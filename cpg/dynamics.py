@@ -48,6 +48,7 @@ __all__ = [
     "OscillatorBatch",
     "as_param_array",
     "coupling_factor",
+    "diverged_rows",
     "integrate",
     "legacy_penalty",
     "limit_cycle_velocity",
@@ -214,7 +215,8 @@ def step(
     return z + dt * k2
 
 
-def _diverged(z: np.ndarray, batch: OscillatorBatch) -> np.ndarray:
+def diverged_rows(z: np.ndarray, batch: OscillatorBatch) -> np.ndarray:
+    """(N,) bool: rows of z (N, 6, 2) that are non-finite or beyond DIVERGENCE_LIMIT."""
     u = np.abs(z[..., 0] / batch.a)
     v = np.abs(z[..., 1] / batch.b)
     with np.errstate(invalid="ignore"):
@@ -262,11 +264,11 @@ def integrate(
     dt = duration_s / steps if steps else 0.0
     history = [z.copy()] if record else None
     with np.errstate(all="ignore"):
-        dead = _diverged(z, batch)
+        dead = diverged_rows(z, batch)
         z[dead] = np.nan
         for _ in range(steps):
             z = step(z, batch, formulation, config, dt)
-            dead |= _diverged(z, batch)
+            dead |= diverged_rows(z, batch)
             z[dead] = np.nan
             if record:
                 history.append(z.copy())
