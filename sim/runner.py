@@ -131,7 +131,9 @@ class Runner:
                 if self.ray_address is not None:
                     ray.init(address=self.ray_address, log_to_driver=False)
                 else:
+                    # "local": always a new local cluster, never a stray one found on the machine
                     ray.init(
+                        address="local",
                         num_cpus=self.workers,
                         include_dashboard=False,
                         log_to_driver=False,
