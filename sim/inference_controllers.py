@@ -1,0 +1,170 @@
+"""Controllers that infer CPG parameters with a factor graph (SPEC §6.7, paper §III).
+
+``kent2021`` (Kent et al. [7]): at every replan, the MAP of the kent2021 graph given
+E and |B|, executed on the **legacy** CPG, no convergence filter.
+
+``proposed`` (the paper): the top-k candidates of the fig5 graph (beam search by
+default), each simulated from the *current* oscillator state to its convergence time
+T_P (:func:`cpg.convergence_times`); candidates with no T_P within the horizon are
+removed and the rest scored s(P) = w_p·p(P) + w_t·(horizon − T_P), p normalised over
+the candidate set (:func:`cpg.candidate_scores`); the best is executed on the
+**proposed** CPG.
+
+Shared conventions
+==================  ================================================================
+graph_file          spec file of the trained graph (pgm's format; weights beside it).
+                    ``gaitgraph evaluate`` passes the shipped model of
+                    ``training/data/models``; from Python pass
+                    ``str(training.models.pretrained_path("fig5"))``.
+negative curvature  the graph is asked for |B|; for B < 0 the answer is mirrored left
+                    to right (:meth:`cpg.GaitParams.mirrored`, SPEC §3)
+context range       E and |B| are clipped to the range the graph was trained on
+                    (``context_range``, default E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m):
+                    the networks are not trusted to extrapolate
+missing d           a graph without ``d`` (kent2021) gets d = 2 (ellipse)
+no survivor         (proposed) if no candidate converges within the horizon, the
+                    running parameters are kept (recorded as ``info.kept = True``);
+                    at t = 0 (no running CPG yet) every candidate starts on its own
+                    limit cycle, T_P = 0, and the most probable one is executed
+==================  ================================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from sim.controllers import Observation, Plan
+
+__all__ = ["InferenceController", "make_kent2021", "make_proposed"]
+
+_DEFAULT_RANGE = {"E": (0.0, 0.1), "B": (0.0, 1.0)}
+
+
+def _load_graph(graph_file: Any):
+    from pgm.spec import load_graph
+
+    if graph_file is None:
+        raise ValueError(
+            "option 'graph_file' is required: the spec file of a trained graph "
+            "(e.g. str(training.models.pretrained_path('fig5')))"
+        )
+    return load_graph(str(graph_file))
+
+
+class InferenceController:
+    """One class for both controllers: the filter is what tells them apart.
+
+    ===============  =====================================================  ==========
+    option           meaning                                                default
+    ===============  =====================================================  ==========
+    graph_file       trained graph spec (see module table)                  required
+    backend          pgm backend name                                       ``beam``
+    backend_options  options of the backend (e.g. ``{"width": 16}``)        none
+    top_k            candidates asked for (1 = MAP)                         16 / 1
+    filter           simulate T_P and score s(P) (proposed) or not           --
+    formulation      CPG formulation executed                               --
+    prob_weight      w_p of s(P)                                            1.0
+    time_weight      w_t of s(P) (1/s)                                      0.1
+    context_range    name -> (lo, hi) clipping of E and |B|                 see above
+    ===============  =====================================================  ==========
+    """
+
+    def __init__(
+        self,
+        name: str,
+        formulation: str,
+        use_filter: bool,
+        graph_file: Any = None,
+        backend: str = "beam",
+        backend_options: Mapping[str, Any] | None = None,
+        top_k: int = 16,
+        prob_weight: float = 1.0,
+        time_weight: float = 0.1,
+        context_range: Mapping[str, tuple[float, float]] | None = None,
+        graph: Any = None,
+        cpg_config: Any = None,
+    ) -> None:
+        from cpg import CPGConfig
+        from pgm.infer import make_backend
+
+        self.name = name
+        self.formulation = formulation
+        self.use_filter = bool(use_filter)
+        self.graph = graph if graph is not None else _load_graph(graph_file)
+        self.backend = make_backend(backend, **dict(backend_options or {}))
+        if isinstance(top_k, bool) or not isinstance(top_k, int) or top_k < 1:
+            raise ValueError(f"{name} controller: top_k must be a positive integer, got {top_k!r}")
+        self.top_k = top_k
+        self.prob_weight = float(prob_weight)
+        self.time_weight = float(time_weight)
+        self.context_range = {**_DEFAULT_RANGE, **dict(context_range or {})}
+        self.cpg_config = cpg_config if cpg_config is not None else CPGConfig()
+        missing = set(self.graph.contexts) - {"E", "B"}
+        if missing:
+            raise ValueError(f"{name} controller: the graph needs unknown contexts {missing}")
+
+    def _context(self, observation: Observation) -> dict[str, float]:
+        values = {"E": observation.E, "B": abs(observation.B)}
+        out = {}
+        for key, value in values.items():
+            lo, hi = self.context_range[key]
+            v = float(value) if math.isfinite(value) else lo
+            out[key] = min(max(v, lo), hi)
+        return out
+
+    def _candidates(self, observation: Observation):
+        from cpg import GaitParams
+        from pgm.infer import infer
+
+        result = infer(self.graph, self._context(observation), self.top_k, self.backend)
+        params = []
+        for assignment in result.assignments:
+            values = {"d": 2.0, **{k: float(v) for k, v in assignment.items()}}
+            p = GaitParams.from_assignment(values)
+            params.append(p.mirrored() if observation.B < 0 else p)
+        return params, np.asarray(result.probs, dtype=float)
+
+    def plan(self, observation: Observation) -> Plan:
+        from cpg import candidate_scores, convergence_times
+
+        params, probs = self._candidates(observation)
+        if not self.use_filter:
+            return Plan(params[0], formulation=self.formulation)
+        if observation.cpg_state is None:
+            t_p = np.zeros(len(params))
+        else:
+            t_p = convergence_times(
+                observation.cpg_state, params, self.formulation, self.cpg_config
+            )
+        scores = candidate_scores(
+            probs, t_p, prob_weight=self.prob_weight, time_weight=self.time_weight,
+            horizon_s=self.cpg_config.horizon_s,
+        )  # fmt: skip
+        survivors = int(np.isfinite(scores).sum())
+        if survivors == 0 and observation.params is not None:
+            return Plan(
+                observation.params,
+                formulation=self.formulation,
+                info={"kept": True, "candidates": len(params), "survivors": 0},
+            )
+        best = int(np.argmax(scores)) if survivors else 0
+        return Plan(
+            params[best],
+            formulation=self.formulation,
+            T_P=float(t_p[best]) if math.isfinite(t_p[best]) else None,
+            info={"kept": False, "candidates": len(params), "survivors": survivors},
+        )
+
+
+def make_kent2021(**options: Any) -> InferenceController:
+    """The Kent et al. [7] controller: legacy CPG, MAP, no filter."""
+    return InferenceController("kent2021", "legacy", use_filter=False, **{"top_k": 1, **options})
+
+
+def make_proposed(**options: Any) -> InferenceController:
+    """The paper's controller: proposed CPG, top-k candidates filtered and scored by s(P)."""
+    return InferenceController("proposed", "proposed", use_filter=True, **options)
