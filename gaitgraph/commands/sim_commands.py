@@ -45,9 +45,33 @@ _TERRAINS = ("flat", "nonflat")
 _EVALUATE_KEYS = {
     "controllers", "paths", "path_file", "terrains", "repeats", "seed", "backend",
     "executor", "ray_address", "workers", "time_limit_s", "replan_period_s", "perception",
-    "lookahead_m", "control_period_steps", "terrain",
+    "lookahead_m", "control_period_steps", "terrain", "graphs",
 }  # fmt: skip
 _NO_BACKEND = ("baseline", "fixed")
+#: inference controller -> the shipped trained graph it uses by default (training.models)
+_CONTROLLER_GRAPHS = {"proposed": "fig5", "kent2021": "kent2021"}
+
+
+def _graph_file(name: str, graphs: dict[str, Any]) -> str:
+    """The graph spec an inference controller uses: --graph NAME=FILE, else the shipped one."""
+    from training.models import pretrained_path
+
+    if name in graphs:
+        file = FilePath(graphs[name])
+        if not file.is_file():
+            raise UserError(f"--graph: no such file for {name}: {file}")
+        return str(file)
+    preset = _CONTROLLER_GRAPHS.get(name)
+    if preset is None:
+        raise UserError(f"--graph: controller {name!r} needs a graph file (--graph {name}=FILE)")
+    file = pretrained_path(preset)
+    if not file.is_file():
+        raise UserError(
+            f"--controllers: {name} needs the trained {preset} model ({file}), which does not "
+            "exist yet: run 'gaitgraph train ga' and 'gaitgraph train fit', or pass "
+            f"--graph {name}=FILE"
+        )
+    return str(file)
 
 
 def _split(text: str | None) -> list[str] | None:
@@ -138,7 +162,14 @@ def build_episode_configs(settings: dict[str, Any]) -> list:
             )
     options = {}
     for name in controllers:
-        opts = {} if name in _NO_BACKEND else {"backend": settings["backend"]}
+        opts = (
+            {}
+            if name in _NO_BACKEND
+            else {
+                "backend": settings["backend"],
+                "graph_file": _graph_file(name, settings.get("graphs", {})),
+            }
+        )
         make_controller(name, opts)  # a bad option fails here, once, not in every episode
         options[name] = opts
     paths = _load_paths(settings["paths"], settings["path_file"])
@@ -192,10 +223,26 @@ def summarize_cells(records: list[dict]) -> list[dict]:
 
 
 def _default_controllers() -> list[str]:
-    """Every registered controller that exists now, except ``fixed`` (it needs params)."""
+    """Every registered controller that exists now, except ``fixed`` (it needs params) and
+    inference controllers whose shipped model has not been trained yet."""
     from sim.controllers import controller_names
+    from training.models import pretrained_path
 
-    return [name for name in controller_names() if name not in ("fixed",)]
+    def ready(name: str) -> bool:
+        preset = _CONTROLLER_GRAPHS.get(name)
+        return preset is None or pretrained_path(preset).is_file()
+
+    return [name for name in controller_names() if name != "fixed" and ready(name)]
+
+
+def _graph_options(items: tuple[str, ...]) -> dict[str, str]:
+    graphs = {}
+    for item in items:
+        name, sep, file = item.partition("=")
+        if not sep or not name or not file:
+            raise UserError(f"--graph: expected CONTROLLER=SPEC_FILE, got {item!r}")
+        graphs[name.strip()] = file.strip()
+    return graphs
 
 
 def _progress(total: int, label: str):
@@ -234,6 +281,13 @@ def _progress(total: int, label: str):
 @click.option("--seed", type=int, default=None, help="Seed of the protocol (default 0).")
 @click.option("--backend", default=None, help="Inference backend of inference controllers.")
 @click.option(
+    "--graph",
+    "graph_items",
+    multiple=True,
+    help="CONTROLLER=SPEC_FILE: the trained graph an inference controller uses "
+    "(default: the shipped fig5 for proposed, kent2021 for kent2021).",
+)
+@click.option(
     "--executor",
     type=click.Choice(["serial", "process", "ray"]),
     default=None,
@@ -250,7 +304,7 @@ def _progress(total: int, label: str):
 )
 @json_option
 def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats, seed, backend,
-             executor, ray_address, workers, out_dir, as_json) -> None:  # fmt: skip
+             graph_items, executor, ray_address, workers, out_dir, as_json) -> None:  # fmt: skip
     """Run path-following episodes and write episodes.jsonl (SPEC §8).
 
     Cells are controllers x paths x terrains, each run --repeats times; repeat r uses
@@ -281,6 +335,7 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
         "lookahead_m": table.get("lookahead_m"),
         "control_period_steps": table.get("control_period_steps", 1),
         "terrain": dict(table.get("terrain", {})),
+        "graphs": {**dict(table.get("graphs", {})), **_graph_options(graph_items)},
     }  # fmt: skip
     if path_file is not None and paths_text is not None:
         raise UserError("use either --paths or --path-file, not both")
