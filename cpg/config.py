@@ -46,7 +46,7 @@ class CPGConfig:
     eps_h: float = 0.05
     eps_theta: float = 0.1
     horizon_s: float = 2.0
-    dwell_s: float = 0.25
+    dwell_s: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -6,14 +6,19 @@ State arrays ``z`` have shape (N, 6, 2): N candidate parameter sets, legs 1..6,
 
 ``proposed`` (paper Eq. 4-5)::
 
-    dz_i/dt = M(k_i + theta_1 - theta_i) * omega_i(z_i) * t_i + gamma_i(z_i) * (1 - H_i) * n_i
+    dz_i/dt = M(k_i + psi_1 - psi_i) * omega_i(z_i) * t_i + gamma_i(z_i) * (1 - H_i) * n_i
     M(delta) = exp(c * wrap(delta)),  wrap to (-pi, pi]
 
 ``legacy`` (our reconstruction of Kent et al. [7], SPEC §4)::
 
     dz_i/dt = omega_i(z_i) * t_i + gamma_i(z_i) * (1 - H_i) * n_i
               + lambda * sum_{j adjacent to i} (z*_ij - z_i)
-    z*_ij = point on oscillator i's curve at phase theta_j + k_i - k_j
+    z*_ij = point on oscillator i's curve at uniform phase psi_j + k_i - k_j
+
+``psi`` is the uniform (arc-length) phase of :func:`cpg.geometry.uniform_phase`: Eq. 2's
+theta for d = 2, our deviation from Eq. 2 for d != 2 (a d = 8 pair locked at a constant
+time lag has a theta difference that swings by +-0.73 rad; psi advances uniformly in time
+on every limit cycle). See docs/cpg.md "Uniform phase".
 
 ``t_i``, ``n_i`` are the unit tangent and normal of leg i's super-ellipse at z_i. The
 speed ``omega_i(z) = Omega_d * |A_i t^u|`` with ``A_i = diag(a_i, b_i)``,
@@ -39,7 +44,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
-from cpg.geometry import gradient_direction, phase, point_at_phase, unit_perimeter
+from cpg.geometry import (
+    gradient_direction,
+    point_at_uniform_phase,
+    uniform_phase,
+    unit_perimeter,
+)
 from cpg.params import GaitParams, validate_param_array
 
 __all__ = [
@@ -141,12 +151,12 @@ class OscillatorBatch:
         return self.a.shape[0]
 
     def phases(self, z: np.ndarray) -> np.ndarray:
-        """(N, 6) phase theta_i (Eq. 2-3) in [0, 2 pi) rad."""
-        return phase(z, self.a, self.b, self.d)
+        """(N, 6) uniform phase psi_i in [0, 2 pi) rad (= Eq. 2's theta_i for d = 2)."""
+        return uniform_phase(z, self.a, self.b, self.d)
 
 
 def phase_errors(z: np.ndarray, batch: OscillatorBatch) -> np.ndarray:
-    """(N, 6) ``wrap(theta_i - theta_1 - k_i)`` in rad (0 for leg 1)."""
+    """(N, 6) ``wrap(psi_i - psi_1 - k_i)`` in rad (0 for leg 1), psi the uniform phase."""
     theta = batch.phases(z)
     return wrap_angle(theta - theta[:, :1] - batch.k)
 
@@ -181,12 +191,15 @@ def limit_cycle_velocity(
 def legacy_penalty(
     z: np.ndarray, theta: np.ndarray, batch: OscillatorBatch, config: CPGConfig
 ) -> np.ndarray:
-    """(N, 6, 2) m/s: ``lambda * sum_j (z*_ij - z_i)`` over the adjacent legs j."""
+    """(N, 6, 2) m/s: ``lambda * sum_j (z*_ij - z_i)`` over the adjacent legs j.
+
+    ``theta`` (N, 6) are the uniform phases psi (rad) of the current state.
+    """
     total = np.zeros_like(z)
     for offset in (1, -1):  # previous and next leg on the ring
         theta_j = np.roll(theta, offset, axis=1)
         k_j = np.roll(batch.k, offset, axis=1)
-        target = point_at_phase(theta_j + batch.k - k_j, batch.a, batch.b, batch.d)
+        target = point_at_uniform_phase(theta_j + batch.k - k_j, batch.a, batch.b, batch.d)
         total += target - z
     return config.legacy_coupling * total
 

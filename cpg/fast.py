@@ -1,6 +1,7 @@
 """Fast path for T_P of the proposed formulation: a float32 numba kernel.
 
-Same equations, step rule, gain cap, stable-state test and divergence rule as the
+Same equations (with the uniform phase psi), step rule, gain cap, stable-state test and
+divergence rule as the
 float64 reference (:mod:`cpg.dynamics`, :mod:`cpg.convergence`); tested against it.
 What makes it fast:
 
@@ -12,6 +13,8 @@ What makes it fast:
   work is the sum of the candidates' T_P, not N x horizon;
 - integer powers for d = 2 and d = 8 (the default domain); candidates with any other
   d go to the float64 reference;
+- the d = 8 uniform phase by one O(1) table lookup at the polar angle (a 4097-entry
+  float32 table, 16 KB, passed in as an array);
 - no libm calls in the hot loops: atan2 by a minimax polynomial (error < 1e-5 rad) and
   exp by a polynomial on x / 32 squared five times (relative error < 1e-5 for |x| < 4).
 
@@ -28,6 +31,7 @@ from numba import njit
 
 from cpg.config import CPGConfig
 from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD, OscillatorBatch
+from cpg.geometry import uniform_phase_table
 
 __all__ = ["fast_convergence_times"]
 
@@ -43,15 +47,16 @@ _CUT = np.float32(math.pi - TIE_BREAK_RAD)
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
 def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, limit, n_horizon,
-            n_dwell, t_out):  # fmt: skip
+            n_dwell, t_out, psi_table):  # fmt: skip
     """Integrate the active candidates until stable, diverged or past n_steps.
 
     The state is kept in normalised coordinates (u, v) = (x / a, y / b), where Eq. 4
     only depends on rho2 = (a / b)^2 (see _velocity). u, v, rho2, k: (6, N) float32
     (modified in place); d, omega: (N,) float32, one shape d in {2, 8} for all (is8);
     t_out (N,) float64 gets the step index at which a stable streak of n_dwell steps
-    began (at most n_horizon), or -1 (diverged / none). Returns the number of
-    candidate-steps integrated.
+    began (at most n_horizon), or -1 (diverged / none); psi_table (cells + 1,) float32
+    the d = 8 uniform phase at uniform polar angles (unused for d = 2, where psi is
+    Eq. 2's theta). Returns the number of candidate-steps integrated.
     """
     f32 = np.float32
     n_total = u.shape[1]
@@ -61,15 +66,21 @@ def _kernel(u, v, rho2, d, omega, k, is8, dt, gamma, gain, eps_h, eps_theta, lim
     ok = np.empty(n_total, dtype=np.int8)
     bad = np.empty(n_total, dtype=np.int8)
     half_dt = f32(0.5) * dt
+    cells = psi_table.shape[0] - 1
+    to_cell = f32(cells / (2.0 * math.pi))
     m_active = n_total
     work = 0
     for s in range(n_horizon + n_dwell + 1):
-        for i in range(6):  # phases at the start of the step
+        for i in range(6):  # uniform phases at the start of the step
             ui = u[i]
             vi = v[i]
             th = theta[i]
-            for n in range(m_active):
-                th[n] = _phase(ui[n], vi[n], is8)
+            if is8:
+                for n in range(m_active):
+                    th[n] = _uniform_phase(ui[n], vi[n], psi_table, to_cell, cells)
+            else:  # d = 2: psi = theta = the polar angle of (-u, v) (Eq. 2)
+                for n in range(m_active):
+                    th[n] = _atan2(vi[n], -ui[n])
         theta0 = theta[0]
         work += m_active
         for n in range(m_active):
@@ -160,14 +171,20 @@ def _exp(x):
 
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
-def _phase(u, v, is8):
-    """Eq. 2 phase from normalised coordinates: atan2(f_v, -f_u) in (-pi, pi].
-
-    The common factor r^(-d/2) of f cancels in atan2.
-    """
-    fu = u * u * u * abs(u) if is8 else u
-    fv = v * v * v * abs(v) if is8 else v
-    return _atan2(fv, -fu)
+def _uniform_phase(u, v, psi_table, to_cell, cells):
+    """Uniform phase psi in [0, 2 pi] from normalised coordinates: the table at the
+    polar angle of (-u, v), linearly interpolated (O(1): the table is uniform in it)."""
+    polar = _atan2(v, -u)
+    polar = polar + _TWO_PI if polar < np.float32(0.0) else polar
+    x = polar * to_cell
+    # a NaN state (the candidate is dropped as diverged this step) must not index out of
+    # bounds: clamp in float first, NaN -> 0 (the comparison is False)
+    x = x if x >= np.float32(0.0) else np.float32(0.0)
+    x = x if x <= np.float32(cells) else np.float32(cells)
+    i = min(np.int32(x), np.int32(cells - 1))
+    w = x - np.float32(i)
+    low = psi_table[i]
+    return low + w * (psi_table[i + 1] - low)
 
 
 @njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
@@ -226,6 +243,7 @@ def fast_convergence_times(
     d_values = batch.d[:, 0]
     f32 = np.float32
     work = 0
+    psi_table = np.ascontiguousarray(uniform_phase_table(8.0).psi, dtype=f32)
     for value in (2.0, 8.0):
         rows = np.flatnonzero(d_values == value)
         if len(rows) == 0:
@@ -251,6 +269,7 @@ def fast_convergence_times(
             n_horizon,
             n_dwell,
             steps_out,
+            psi_table,
         )
         converged = steps_out >= 0.0
         t_p[rows[converged]] = steps_out[converged] * config.dt_s

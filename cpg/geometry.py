@@ -10,7 +10,9 @@ touch-down at the front, 3 pi/2 mid-stance). See docs/cpg.md.
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -18,17 +20,26 @@ import numpy as np
 __all__ = [
     "gradient",
     "gradient_direction",
+    "UniformPhaseTable",
     "phase",
+    "phase_to_uniform",
     "point_at_phase",
+    "point_at_uniform_phase",
     "scale",
     "superellipse",
     "unit_normal",
     "unit_perimeter",
     "unit_tangent",
+    "uniform_phase",
+    "uniform_phase_table",
+    "uniform_to_phase",
 ]
 
 TWO_PI = 2.0 * math.pi
 _DEFAULT_SAMPLES = 4096
+#: cells of the uniform-phase tables (one full turn of the polar angle)
+UNIFORM_PHASE_CELLS = 4096
+_ARC_SUBSAMPLES = 32  # polyline points per table cell when measuring the arc length
 
 
 def _split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,3 +155,146 @@ def _polyline_perimeter(d: float, samples: int) -> float:
 
 # The default domain's shapes, computed once (read-only): 2 pi for the ellipse.
 _GRID_PERIMETERS = MappingProxyType({2.0: TWO_PI, 8.0: _polyline_perimeter(8.0, _DEFAULT_SAMPLES)})
+
+
+# --- uniform phase (arc length), our deviation from Eq. 2 for d != 2; see docs/cpg.md ---
+
+
+@dataclass(frozen=True)
+class UniformPhaseTable:
+    """Tables of the uniform phase psi of the unit super-ellipse ``|u|^d + |v|^d = 1``.
+
+    psi = 2 pi * (arc length from the rear point (-1, 0), along the motion) / perimeter.
+    Both tables have ``cells + 1`` read-only float64 entries on uniform grids over one
+    turn, for O(1) linear interpolation (``x = angle * cells / (2 pi)``):
+
+    ===========  =====================================================================
+    field        meaning
+    ===========  =====================================================================
+    ``psi``      psi (rad) at the polar angles ``phi_j = 2 pi j / cells`` of (-u, v)
+    ``polar``    the polar angle phi (rad) at the uniform phases ``psi_j = 2 pi j / cells``
+    ``cells``    number of cells of each table
+    ===========  =====================================================================
+
+    The tables are in the polar angle phi = atan2(v, -u) of the normalised point, not in
+    Eq. 2's theta: psi is smooth in phi (interpolation error 3e-7 rad for d = 8 at 4096
+    cells) but behaves like |theta - pi/2|^(1/4) at the d = 8 edge midpoints, where a
+    table uniform in theta errs by 0.08 rad.
+    """
+
+    d: float
+    psi: np.ndarray
+    polar: np.ndarray
+    cells: int
+
+
+@functools.lru_cache(maxsize=32)
+def uniform_phase_table(d: float, cells: int = UNIFORM_PHASE_CELLS) -> UniformPhaseTable:
+    """The (cached, read-only) uniform-phase tables of shape exponent d (d >= 1)."""
+    d = float(d)
+    if not (math.isfinite(d) and d >= 1.0):
+        raise ValueError(f"d must be a finite number >= 1, got {d!r}")
+    fine = np.linspace(0.0, TWO_PI, cells * _ARC_SUBSAMPLES + 1)
+    c, s = np.cos(fine), np.sin(fine)
+    rho = (np.abs(c) ** d + np.abs(s) ** d) ** (-1.0 / d)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(rho * c), np.diff(rho * s)))])
+    psi_fine = TWO_PI * arc / arc[-1]
+    psi = np.ascontiguousarray(psi_fine[::_ARC_SUBSAMPLES])
+    psi[-1] = TWO_PI
+    grid = np.linspace(0.0, TWO_PI, cells + 1)
+    polar = np.interp(grid, psi, grid)  # the exact inverse of the piecewise-linear psi(phi)
+    psi.flags.writeable = False
+    polar.flags.writeable = False
+    return UniformPhaseTable(d=d, psi=psi, polar=polar, cells=cells)
+
+
+def _lookup(table: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Linear interpolation of a uniform-grid table at angles in [0, 2 pi] (rad).
+
+    The same arithmetic as the compiled kernels (cpg.stepper, cpg.fast)."""
+    cells = table.shape[0] - 1
+    finite = np.isfinite(angle)
+    x = np.where(finite, angle, 0.0) * (cells / TWO_PI)
+    i = np.minimum(np.floor(x), cells - 1).astype(np.int64)
+    w = x - i
+    return np.where(finite, table[i] + w * (table[i + 1] - table[i]), np.nan)
+
+
+def _turn(angle: np.ndarray) -> np.ndarray:
+    angle = np.mod(angle, TWO_PI)
+    return np.where(angle >= TWO_PI, 0.0, angle)
+
+
+def uniform_phase(z: np.ndarray, a, b, d) -> np.ndarray:
+    """The uniform phase psi in [0, 2 pi) rad of z (m): arc length along the unit curve.
+
+    psi = 2 pi * (arc length of ``|u|^d + |v|^d = 1`` from the rear point to the radial
+    projection of (u, v) = (x / a, y / b)) / perimeter, with the origin and direction
+    of :func:`phase`. On the limit cycle it advances by exactly 2 pi per period for
+    every d (each leg is the image of a unit oscillator at constant arc speed); for
+    d = 2 it *is* Eq. 2's theta (this function returns :func:`phase` there). The
+    origin gets psi = 0. Shape ``z.shape[:-1]`` broadcast against a, b, d.
+    """
+    x, y = _split(z)
+    d = np.asarray(d, dtype=np.float64)
+    theta = phase(z, a, b, d)
+    if np.all(d == 2.0):
+        return theta
+    u, v = x / a, y / b
+    polar = _turn(np.arctan2(v, -u))
+    d_full = np.broadcast_to(d, theta.shape)
+    psi = np.array(theta, dtype=np.float64)
+    for value in np.unique(d_full):
+        if value == 2.0:
+            continue
+        rows = d_full == value
+        psi[rows] = _lookup(uniform_phase_table(float(value)).psi, polar[rows])
+    psi = np.where(psi >= TWO_PI, 0.0, psi)
+    return np.where((u == 0.0) & (v == 0.0), 0.0, psi)
+
+
+def _polar_point(polar: np.ndarray, d) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) on the unit curve at polar angle phi of (-u, v)."""
+    c, s = np.cos(polar), np.sin(polar)
+    rho = (np.abs(c) ** d + np.abs(s) ** d) ** (-1.0 / d)
+    return -rho * c, rho * s
+
+
+def point_at_uniform_phase(psi, a, b, d, r=1.0) -> np.ndarray:
+    """Inverse of :func:`uniform_phase`: the point (m) at uniform phase psi (rad), scale r.
+
+    For d = 2 this is :func:`point_at_phase`. Shape ``broadcast(psi, a, b, d, r).shape +
+    (2,)``.
+    """
+    psi = np.asarray(psi, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    if np.all(d == 2.0):
+        return point_at_phase(psi, a, b, d, r)
+    psi_b, a_b, b_b, d_b, r_b = np.broadcast_arrays(psi, a, b, d, r)
+    out = point_at_phase(psi_b, a_b, b_b, d_b, r_b)
+    turn = _turn(psi_b)
+    for value in np.unique(d_b):
+        if value == 2.0:
+            continue
+        rows = d_b == value
+        polar = _lookup(uniform_phase_table(float(value)).polar, turn[rows])
+        u, v = _polar_point(polar, value)
+        out[rows, 0] = r_b[rows] * a_b[rows] * u
+        out[rows, 1] = r_b[rows] * b_b[rows] * v
+    return out
+
+
+def phase_to_uniform(theta, d) -> np.ndarray:
+    """g_d: Eq. 2's theta (rad) -> the uniform phase psi (rad) of the same ray; identity for d = 2.
+
+    Monotone increasing on [0, 2 pi). Use :func:`uniform_phase` on points: going through
+    theta loses accuracy at the d = 8 edge midpoints, where dpsi/dtheta is unbounded.
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    return uniform_phase(point_at_phase(theta, 1.0, 1.0, d), 1.0, 1.0, d)
+
+
+def uniform_to_phase(psi, d) -> np.ndarray:
+    """g_d^-1: the uniform phase psi (rad) -> Eq. 2's theta (rad); identity for d = 2."""
+    psi = np.asarray(psi, dtype=np.float64)
+    return phase(point_at_uniform_phase(psi, 1.0, 1.0, d), 1.0, 1.0, d)

@@ -9,7 +9,7 @@ import numpy as np
 from cpg.config import CPGConfig, check_formulation
 from cpg.convergence import stable_mask
 from cpg.dynamics import OscillatorBatch, broadcast_state
-from cpg.geometry import point_at_phase
+from cpg.geometry import phase, point_at_uniform_phase
 from cpg.params import GaitParams
 from cpg.stepper import advance_network
 
@@ -30,7 +30,7 @@ class CPG:
     ``formulation``  "proposed" (Eq. 4-5) or "legacy" (penalty coupling)
     ``config``       CPGConfig (period, step, gains, tolerances)
     ``state``        (6, 2) initial (x, y) per oscillator in m; None = on the limit
-                     cycles at the gait's phases theta_i = k_i
+                     cycles at the gait's uniform phases psi_i = k_i
     ===============  ==================================================================
     """
 
@@ -49,7 +49,7 @@ class CPG:
         self.config = config
         self._set_batch(params)
         if state is None:
-            state = point_at_phase(
+            state = point_at_uniform_phase(
                 self.params.offsets, self._batch.a[0], self._batch.b[0], params.d
             )
         self.state = state
@@ -106,6 +106,12 @@ class CPG:
 
     def phases(self) -> np.ndarray:
         """(6,) theta_i in [0, 2 pi) rad (Eq. 2-3)."""
+        b = self._batch
+        return phase(self._state[None], b.a, b.b, b.d)[0]
+
+    def uniform_phases(self) -> np.ndarray:
+        """(6,) uniform phases psi_i in [0, 2 pi) rad, those the coupling and the stable
+        test use (= phases() for d = 2)."""
         return self._batch.phases(self._state[None])[0]
 
     def is_stable(self) -> bool:

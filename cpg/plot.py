@@ -10,7 +10,7 @@ import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
 from cpg.dynamics import OscillatorBatch, integrate, wrap_angle
-from cpg.geometry import phase, point_at_phase, superellipse
+from cpg.geometry import point_at_phase, superellipse, uniform_phase
 from cpg.params import GAIT_OFFSETS, GaitParams
 
 __all__ = ["cpg_figure_data", "plot_cpg"]
@@ -71,7 +71,7 @@ def cpg_figure_data(
     batch = OscillatorBatch.from_params([p3] * runs, config)
     h = superellipse(hist, batch.a, batch.b, batch.d)
     deviation = np.abs(1.0 - h).max(axis=2)
-    theta = phase(hist, batch.a, batch.b, batch.d)  # (steps+1, runs, 6)
+    theta = uniform_phase(hist, batch.a, batch.b, batch.d)  # (steps+1, runs, 6); d = 2: Eq. 2
     errors = np.abs(wrap_angle(theta - theta[..., :1] - batch.k)).max(axis=2)
     time = np.arange(hist.shape[0]) * (duration_s / (hist.shape[0] - 1))
     after = time >= transient_s
