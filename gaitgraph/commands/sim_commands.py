@@ -45,8 +45,47 @@ _TERRAINS = ("flat", "nonflat")
 _EVALUATE_KEYS = {
     "controllers", "paths", "path_file", "terrains", "repeats", "seed", "backend",
     "executor", "ray_address", "workers", "time_limit_s", "replan_period_s", "perception",
-    "lookahead_m", "control_period_steps", "terrain", "graphs",
+    "lookahead_m", "control_period_steps", "terrain", "graphs", "conditions",
 }  # fmt: skip
+#: fault-condition keys (``[[evaluate.conditions]]``) -> what they change in an episode
+_CONDITION_KEYS = {
+    "perception_noise_m": "std of the noise on E (m)",
+    "encoder_drift_rad_s": "joint offsets growing at this rate (rad/s)",
+    "torque_scale": "factor on every torque limit (weakened actuators)",
+    "control_latency_s": "delay from observation to new parameters (s)",
+}
+
+
+def apply_conditions(configs: list, conditions: list[dict]) -> tuple[list, list[str]]:
+    """Every config under every fault condition; returns (configs, condition name of each)."""
+    from dataclasses import replace
+
+    if not conditions:
+        return configs, ["none"] * len(configs)
+    out, names = [], []
+    for i, cond in enumerate(conditions):
+        if not isinstance(cond, dict) or "name" not in cond:
+            raise UserError(f"conditions[{i}]: expected a table with a 'name'")
+        bad = sorted(set(cond) - set(_CONDITION_KEYS) - {"name"})
+        if bad:
+            raise UserError(
+                f"conditions[{i}] ({cond['name']}): unknown key {bad[0]!r}; known: "
+                + ", ".join(sorted(_CONDITION_KEYS))
+            )
+        for config in configs:
+            changes = {k: float(v) for k, v in cond.items() if k in _CONDITION_KEYS}
+            scale = changes.pop("torque_scale", None)
+            try:
+                new = replace(config, **changes)
+                if scale is not None:
+                    new = replace(new, motor=replace(new.motor, torque_scale=scale))
+            except ValueError as exc:
+                raise UserError(f"conditions[{i}] ({cond['name']}): {exc}") from None
+            out.append(new)
+            names.append(str(cond["name"]))
+    return out, names
+
+
 _NO_BACKEND = ("baseline", "fixed")
 #: inference controller -> the shipped trained graph it uses by default (training.models)
 _CONTROLLER_GRAPHS = {"proposed": "fig5", "kent2021": "kent2021"}
@@ -344,6 +383,7 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     if settings["ray_address"] and settings["executor"] != "ray":
         raise UserError("--ray-address needs --executor ray")
     configs = build_episode_configs(settings)
+    configs, condition_names = apply_conditions(configs, list(table.get("conditions", [])))
     out = FilePath(out_dir or os.path.join("results", "evaluate"))
     out.mkdir(parents=True, exist_ok=True)
 
@@ -356,6 +396,9 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     finally:
         bar.close()
     records = [r.to_record() for r in results]
+    if table.get("conditions"):
+        for rec, name in zip(records, condition_names):
+            rec["condition"] = name
     with open(out / "episodes.jsonl", "w") as fh:
         for rec in records:
             fh.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
@@ -363,6 +406,9 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     summary = {"cells": cells, "out": str(out)}
     with open(out / "cells.json", "w") as fh:
         json.dump(to_jsonable(summary), fh, indent=1, allow_nan=False)
+    from gaitgraph.report import write_report
+
+    write_report(records, out, faults=bool(table.get("conditions")))
     if as_json:
         emit_json(summary)
         return

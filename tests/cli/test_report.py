@@ -1,0 +1,119 @@
+"""Evaluation reports (Table I / II layouts and path plots) from real episodes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gaitgraph.report import cell_table, table1_csv, table1_markdown, table2_markdown
+
+
+def _rec(controller, path, terrain, err, success, condition=None):
+    rec = {
+        "controller": controller,
+        "path": path,
+        "terrain": terrain,
+        "crosstrack_mean_m": err,
+        "success": success,
+        "path_xy": [[0, 0], [1, 0]],
+        "trajectory": [[0, 0, 0, 0], [1, 1, 0, 0]],
+    }
+    if condition:
+        rec["condition"] = condition
+    return rec
+
+
+def test_cells_average_episode_means_and_count_successes():
+    recs = [
+        _rec("proposed", "1", "flat", 0.1, True),
+        _rec("proposed", "1", "flat", 0.3, False),
+        _rec("baseline", "1", "flat", None, False),
+    ]
+    cells = cell_table(recs)
+    assert cells[("proposed", "1", "flat")]["crosstrack_mean_m"] == pytest.approx(0.2)
+    assert cells[("proposed", "1", "flat")]["success_rate"] == 0.5
+    assert cells[("baseline", "1", "flat")]["crosstrack_mean_m"] is None
+
+
+def test_table1_has_the_paper_layout():
+    recs = [
+        _rec(c, p, t, 0.25, True)
+        for t in ("flat", "nonflat")
+        for c in ("baseline", "kent2021", "proposed")
+        for p in ("1", "2", "3")
+    ]
+    md = table1_markdown(recs)
+    assert md.index("**Flat Terrain**") < md.index("**Non-flat Terrain**")
+    assert "| Kent et al. [7] | 0.25 m (100) | 0.25 m (100) | 0.25 m (100) |" in md
+    assert "| | Path 1 | Path 2 | Path 3 |" in md
+    assert len(table1_csv(recs).splitlines()) == 1 + 18
+
+
+def test_table2_rows_are_conditions():
+    recs = [
+        _rec("proposed", "1", "flat", 0.1, True, "none"),
+        _rec("proposed", "1", "flat", 0.4, False, "weak actuators"),
+    ]
+    md = table2_markdown(recs)
+    assert "| none | 0.10 m (100) |" in md
+    assert "| weak actuators | 0.40 m (0) |" in md
+
+
+def test_evaluate_with_fault_conditions_writes_table2(tmp_path):
+    cfg = tmp_path / "faults.toml"
+    cfg.write_text(
+        '[evaluate]\ncontrollers = ["baseline"]\npaths = [1]\nterrains = ["flat"]\n'
+        'repeats = 1\ntime_limit_s = 6.0\nexecutor = "serial"\n'
+        '[[evaluate.conditions]]\nname = "none"\n'
+        '[[evaluate.conditions]]\nname = "weak"\ntorque_scale = 0.5\n'
+    )
+    out = tmp_path / "res"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gaitgraph.cli",
+            "evaluate",
+            "--config",
+            str(cfg),
+            "--out",
+            str(out),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert [rec["condition"] for rec in recs] == ["none", "weak"]
+    assert "| weak |" in (out / "table2.md").read_text()
+    assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_an_unknown_condition_key_exits_2_naming_it(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(
+        '[evaluate]\ncontrollers = ["baseline"]\n'
+        '[[evaluate.conditions]]\nname = "x"\ntorque = 0.5\n'
+    )
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gaitgraph.cli",
+            "evaluate",
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert "torque" in r.stderr and "Traceback" not in r.stderr
