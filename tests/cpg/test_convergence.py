@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from cpg import (
     CPG,
+    DEFAULT_DOMAINS,
     PARAM_NAMES,
     CPGConfig,
     GaitParams,
@@ -41,27 +42,62 @@ def test_a_switch_takes_time_and_a_short_horizon_filters_it(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_t_p_is_where_the_stable_state_starts_and_it_then_holds(backend):
+@pytest.mark.parametrize("d", [2.0, 8.0], ids=["d2", "d8"])
+def test_t_p_is_where_the_stable_state_starts_and_it_then_holds(backend, d):
     tripod = GaitParams.for_gait("tripod")
-    ripple = GaitParams.for_gait("ripple", a1=0.15)
+    ripple = GaitParams.for_gait("ripple", d=d, a1=0.15)
     cpg = CPG(tripod)
     cpg.set_params(ripple)
     t_p = convergence_times(cpg.state, [ripple], backend=backend)[0]
     steps = int(round(t_p / CONFIG.dt_s))
     history = []
-    for _ in range(steps + int(CONFIG.dwell_s / CONFIG.dt_s) + 1):
+    # with the uniform phase the stable state, once reached, keeps holding (dwell_s = 0)
+    for _ in range(steps + int(0.5 * CONFIG.period_s / CONFIG.dt_s) + 1):
         history.append(cpg.is_stable())
         cpg.advance(CONFIG.dt_s)
     assert not history[steps - 1]
     assert all(history[steps:])
 
 
-def test_dwell_zero_is_the_literal_first_time():
+def _grid_candidates(rng, n):
+    return np.array([[rng.choice(DEFAULT_DOMAINS[k]) for k in PARAM_NAMES] for _ in range(n)])
+
+
+def test_a_dwell_changes_no_t_p_so_the_default_is_the_literal_first_time():
+    assert CONFIG.dwell_s == 0.0
+    rng = np.random.default_rng(99)
+    cands = _grid_candidates(rng, 120)
+    state = CPG(GaitParams.for_gait("tripod")).advance(0.3)
+    literal = convergence_times(state, cands, backend="numba64")
+    quarter = convergence_times(state, cands, config=CPGConfig(dwell_s=0.25), backend="numba64")
+    assert np.isfinite(literal).sum() >= 100
+    np.testing.assert_array_equal(quarter, literal)
+
+
+def test_a_dwell_is_still_honoured_when_asked_for():
     state = CPG(GaitParams.for_gait("tripod")).state
-    rect = GaitParams.for_gait("tripod", d=8.0, a1=0.15, a2=0.15)
-    literal = convergence_times(state, [rect], config=CPGConfig(dwell_s=0.0), backend="numpy")
-    dwell = convergence_times(state, [rect], backend="numpy")
-    assert literal[0] <= dwell[0] < math.inf
+    rect = GaitParams.for_gait("wave", d=8.0, a1=0.15, a2=0.15)
+    literal = convergence_times(state, [rect], backend="numpy")[0]
+    assert 0.0 < literal < math.inf
+    # a streak that starts before the horizon but whose dwell runs past it still counts;
+    # one that starts after the horizon does not
+    late = CPGConfig(dwell_s=0.25, horizon_s=literal)
+    assert convergence_times(state, [rect], config=late, backend="numpy")[0] == literal
+    short = CPGConfig(dwell_s=0.25, horizon_s=0.5 * literal)
+    assert convergence_times(state, [rect], config=short, backend="numpy")[0] == math.inf
+
+
+def test_d8_grid_candidates_pass_the_filter_as_often_as_d2_ones():
+    # from the controller's tripod state; before the uniform phase only 0.4 % of d = 8 did
+    rng = np.random.default_rng(2025)
+    cands = _grid_candidates(rng, 400)
+    state = CPG(GaitParams.for_gait("tripod")).advance(0.3)
+    kept = horizon_filter(convergence_times(state, cands), CONFIG.horizon_s)
+    d8 = cands[:, 0] == 8.0
+    assert 150 <= d8.sum() <= 250
+    rate8, rate2 = kept[d8].mean(), kept[~d8].mean()
+    assert rate2 >= 0.9
+    assert rate8 >= 0.9 * rate2, (rate8, rate2)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -8,8 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cpg import CPG, CPGConfig, GaitParams, convergence_times, integrate
-from cpg.dynamics import OscillatorBatch, coupling_factor, phase_errors
-from cpg.geometry import superellipse
+from cpg.dynamics import (
+    OscillatorBatch,
+    coupling_factor,
+    limit_cycle_velocity,
+    phase_errors,
+    wrap_angle,
+)
+from cpg.geometry import phase, superellipse
 
 CONFIG = CPGConfig()
 
@@ -47,6 +53,7 @@ LIMIT_SHAPES = [
     GaitParams.for_gait("wave", a1=0.05, a2=0.15, b=0.2),
     GaitParams.for_gait("ripple", a1=0.15, a2=0.125, b=0.05),
     GaitParams.for_gait("tripod", d=8.0, a1=0.05, a2=0.15, b=0.1),
+    GaitParams.for_gait("wave", d=8.0, a1=0.15, a2=0.1, b=0.05),
 ]
 
 
@@ -82,6 +89,43 @@ def test_every_leg_runs_one_cycle_per_period(a1, a2, b):
     assert np.all(np.diff(unwrapped, axis=0) > 0)  # the phase only grows
 
 
+UNIFORM_CASES = [
+    GaitParams.for_gait("wave", d=2.0, a1=0.05, a2=0.15, b=0.2),
+    GaitParams.for_gait("wave", d=8.0, a1=0.05, a2=0.15, b=0.2),
+    GaitParams.for_gait("ripple", d=8.0, a1=0.15, a2=0.1, b=0.05),
+]
+
+
+@pytest.mark.parametrize(
+    "p", UNIFORM_CASES, ids=["wave-d2-turning", "wave-d8-turning", "ripple-d8-flat"]
+)
+def test_uniform_phase_advances_uniformly_in_time_on_the_limit_cycle(p):
+    batch = OscillatorBatch.from_params([p], CONFIG)
+    _, hist = integrate(CPG(p).state[None], batch, CONFIG.period_s, record=True)
+    tau = 5e-4  # s, a central difference along the flow (M = 1 at lock)
+    rate = 2 * math.pi / CONFIG.period_s
+    for z in hist:
+        velocity = limit_cycle_velocity(z, batch, np.ones((1, 6)), CONFIG)
+        ahead, behind = batch.phases(z + tau * velocity), batch.phases(z - tau * velocity)
+        np.testing.assert_allclose(wrap_angle(ahead - behind) / (2 * tau), rate, rtol=1e-3)
+    # one period later every leg is one full turn on, and the locked offsets held
+    psi = np.unwrap(np.stack([batch.phases(z)[0] for z in hist]), axis=0)
+    np.testing.assert_allclose(psi[-1] - psi[0], 2 * math.pi, rtol=1e-3)
+    assert np.abs(np.stack([phase_errors(z, batch) for z in hist])).max() < 1e-3
+
+
+def test_eq2_theta_of_a_locked_d8_wave_swings_but_psi_holds():
+    # the problem the uniform phase removes (docs/cpg.md): measured with Eq. 2's theta,
+    # a locked rectangle wave's phase errors swing far beyond eps_theta
+    p = GaitParams.for_gait("wave", d=8.0)
+    batch = OscillatorBatch.from_params([p], CONFIG)
+    _, hist = integrate(CPG(p).state[None], batch, CONFIG.period_s, record=True)
+    theta = phase(hist, batch.a, batch.b, batch.d)
+    swing = np.abs(wrap_angle(theta - theta[..., :1] - batch.k)).max()
+    assert 0.6 < swing < 0.9  # 0.74 rad
+    assert np.abs(np.stack([phase_errors(z, batch) for z in hist])).max() < 1e-3
+
+
 def test_the_foot_moves_forward_in_swing_and_backward_in_stance():
     p = GaitParams.for_gait("tripod")
     cpg = CPG(p)
@@ -101,6 +145,9 @@ CONVERGENCE_CASES = [
     ("tripod", 2.0, (0.1, 0.1, 0.1)),
     ("wave", 2.0, (0.05, 0.05, 0.2)),
     ("tripod", 8.0, (0.15, 0.1, 0.1)),
+    ("wave", 8.0, (0.1, 0.15, 0.05)),
+    ("ripple", 8.0, (0.1, 0.15, 0.05)),
+    ("wave", 8.0, (0.05, 0.05, 0.2)),
 ]
 
 

@@ -10,9 +10,14 @@ from hypothesis import strategies as st
 from cpg.geometry import (
     gradient,
     phase,
+    phase_to_uniform,
     point_at_phase,
+    point_at_uniform_phase,
     scale,
     superellipse,
+    uniform_phase,
+    uniform_phase_table,
+    uniform_to_phase,
     unit_normal,
     unit_perimeter,
     unit_tangent,
@@ -97,3 +102,75 @@ def test_unit_perimeter_known_values():
 def test_bad_point_shape_is_rejected():
     with pytest.raises(ValueError, match="shape"):
         superellipse(np.zeros(3), 1.0, 1.0, 2.0)
+
+
+ELLIPSES = [shape for shape in SHAPES if shape[2] == 2.0]
+
+
+@pytest.mark.parametrize("shape", ELLIPSES, ids=[f"a{a}-b{b}-d2" for a, b, _ in ELLIPSES])
+def test_uniform_phase_is_eq2_theta_for_d2(shape):
+    a, b, d = shape
+    rng = np.random.default_rng(11)
+    z = rng.uniform(-2.0, 2.0, size=(500, 2)) * np.array([a, b])
+    np.testing.assert_array_equal(uniform_phase(z, a, b, d), phase(z, a, b, d))
+    psi = rng.uniform(0.0, 2 * math.pi, 50)
+    np.testing.assert_array_equal(
+        point_at_uniform_phase(psi, a, b, d), point_at_phase(psi, a, b, d)
+    )
+    np.testing.assert_array_equal(
+        phase_to_uniform(psi, d), phase(point_at_phase(psi, 1, 1, d), 1, 1, d)
+    )
+
+
+@given(
+    psi=st.floats(0.0, 2 * math.pi, exclude_max=True),
+    r=st.floats(0.05, 5.0),
+    shape=st.sampled_from(SHAPES),
+)
+@settings(max_examples=300, deadline=None)
+def test_uniform_phase_point_round_trip(psi, r, shape):
+    a, b, d = shape
+    z = point_at_uniform_phase(psi, a, b, d, r)
+    back = float(uniform_phase(z, a, b, d))
+    assert abs(math.remainder(back - psi, 2 * math.pi)) < 1e-6  # table inverse: 4e-7 rad
+    assert math.isclose(float(scale(z, a, b, d)), r, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("d", [8.0, 1.5, 3.5], ids=["d8", "d1.5", "d3.5"])
+def test_uniform_phase_is_arc_length_with_the_theta_conventions(d):
+    # the four axis points keep their Eq. 2 phases (the curve is symmetric), psi = 0 at
+    # the origin, and psi is 2 pi * arc length / perimeter along the motion
+    a, b = 0.1, 0.2
+    pts = np.array([[-a, 0.0], [0.0, b], [a, 0.0], [0.0, -b]])
+    np.testing.assert_allclose(
+        uniform_phase(pts, a, b, d), [0, math.pi / 2, math.pi, 3 * math.pi / 2], atol=1e-9
+    )
+    assert uniform_phase(np.zeros(2), a, b, d) == 0.0
+    theta = np.linspace(0.0, 2 * math.pi, 200_001)
+    unit = point_at_phase(theta, 1.0, 1.0, d)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(unit, axis=0), axis=-1))])
+    expected = 2 * math.pi * arc / unit_perimeter(d)
+    psi = uniform_phase(unit[:-1] * [a, b], a, b, d)
+    np.testing.assert_allclose(psi, expected[:-1], atol=2e-5)
+
+
+@pytest.mark.parametrize("d", [8.0, 2.0], ids=["d8", "d2"])
+def test_theta_psi_maps_are_monotone_inverses(d):
+    theta = np.linspace(0.0, 2 * math.pi, 4001)[:-1]
+    psi = phase_to_uniform(theta, d)
+    assert np.all(np.diff(psi) > 0.0)
+    # theta is ill-conditioned at the d = 8 edge midpoints (dtheta/dpsi unbounded): 2e-6
+    np.testing.assert_allclose(uniform_to_phase(psi, d), theta, atol=1e-5 if d == 8.0 else 1e-12)
+    if d == 8.0:  # Eq. 2's theta is far from arc length on a rectangle
+        assert np.abs(psi - theta).max() > 0.3
+
+
+def test_uniform_phase_tables_are_cached_and_read_only():
+    table = uniform_phase_table(8.0)
+    assert uniform_phase_table(8.0) is table
+    assert table.psi[0] == 0.0 and table.psi[-1] == 2 * math.pi
+    assert np.all(np.diff(table.psi) > 0.0) and np.all(np.diff(table.polar) > 0.0)
+    with pytest.raises(ValueError):
+        table.psi[1] = 0.0
+    with pytest.raises(ValueError, match="d must"):
+        uniform_phase_table(0.5)

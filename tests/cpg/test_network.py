@@ -16,6 +16,18 @@ def test_default_state_is_on_the_cycles_at_the_gait_phases():
     assert cpg.state.shape == (6, 2)
 
 
+def test_default_d8_state_is_at_the_gait_uniform_phases_and_stable():
+    p = GaitParams.for_gait("ripple", d=8.0, a1=0.05, a2=0.15, b=0.2)
+    cpg = CPG(p)
+    np.testing.assert_allclose(np.exp(1j * cpg.uniform_phases()), np.exp(1j * p.offsets), atol=1e-6)
+    assert cpg.is_stable()
+    # Eq. 2's theta of the same state is not at the offsets (rectangle: theta != psi)
+    assert np.abs(np.angle(np.exp(1j * (cpg.phases() - p.offsets)))).max() > 0.3
+    for _ in range(240):
+        cpg.advance(1.0 / 240.0)
+        assert cpg.is_stable()
+
+
 def test_advance_sub_steps_like_integrate_and_keeps_time():
     p = GaitParams.for_gait("ripple")
     z0 = np.random.default_rng(5).uniform(-0.1, 0.1, (6, 2))
