@@ -14,9 +14,10 @@ __all__ = ["demo"]
 @click.command("demo")
 @click.option(
     "--controller",
-    default="baseline",
+    default="proposed",
     show_default=True,
-    help="Controller name (see `gaitgraph evaluate --help`).",
+    help="Controller name (baseline, kent2021, proposed); an inference controller uses "
+    "the shipped trained model.",
 )
 @click.option(
     "--path",
@@ -27,7 +28,11 @@ __all__ = ["demo"]
     help="Built-in path number.",
 )
 @click.option(
-    "--terrain", type=click.Choice(["flat", "nonflat"]), default="flat", show_default=True
+    "--terrain",
+    type=click.Choice(["flat", "nonflat"]),
+    default="nonflat",
+    show_default=True,
+    help="nonflat: obstacles rising from 0 to 0.1 m along the path.",
 )
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option(
@@ -39,15 +44,21 @@ __all__ = ["demo"]
 )
 @click.option(
     "--gif/--no-gif",
-    default=False,
+    default=True,
     show_default=True,
-    help="Also render the episode to a GIF (slower).",
+    help="Also render the episode to a GIF (about 15 s more).",
 )
+@click.option("--backend", default="beam", show_default=True, help="Inference backend.")
 @json_option
-def demo(controller, path_number, terrain, seed, out_dir, gif, as_json) -> None:
-    """Follow a built-in path with a controller; print crosstrack and success; plot it."""
+def demo(controller, path_number, terrain, seed, out_dir, gif, backend, as_json) -> None:
+    """Follow a built-in path with a controller; print crosstrack and success; plot it.
+
+    The default is the README's main job: the proposed controller with the shipped fig5
+    model on path 1 over the non-flat evaluation terrain, with a path plot and a GIF.
+    """
     import time
 
+    from gaitgraph.commands.sim_commands import inference_options
     from sim.episode import EpisodeConfig, run_episode
     from sim.paths import builtin_path
     from sim.plots import plot_paths
@@ -57,9 +68,11 @@ def demo(controller, path_number, terrain, seed, out_dir, gif, as_json) -> None:
     terrain_config = (
         TerrainConfig(kind="flat") if terrain == "flat" else TerrainConfig(kind="ramp_along_path")
     )
+    options = inference_options(controller, backend, {})
     config = EpisodeConfig(
         path=path,
         controller=controller,
+        controller_options=options,
         terrain=terrain_config,
         terrain_label=terrain,
         seed=seed,

@@ -261,6 +261,13 @@ def summarize_cells(records: list[dict]) -> list[dict]:
     return out
 
 
+def inference_options(name: str, backend: str, graphs: dict[str, Any]) -> dict[str, Any]:
+    """Controller options: none for baseline/fixed; backend and graph file otherwise."""
+    if name in _NO_BACKEND:
+        return {}
+    return {"backend": backend, "graph_file": _graph_file(name, graphs)}
+
+
 def _default_controllers() -> list[str]:
     """Every registered controller that exists now, except ``fixed`` (it needs params) and
     inference controllers whose shipped model has not been trained yet."""

@@ -7,7 +7,18 @@ import sys
 
 def test_demo_json_reports_the_episode_and_writes_the_plot(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "demo", "--out-dir", str(tmp_path), "--json"],
+        [
+            sys.executable,
+            "-m",
+            "gaitgraph.cli",
+            "demo",
+            "--controller",
+            "baseline",
+            "--no-gif",
+            "--out-dir",
+            str(tmp_path),
+            "--json",
+        ],
         capture_output=True,
         text=True,
         timeout=300,
