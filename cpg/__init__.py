@@ -1,7 +1,7 @@
 """Super-elliptical CPG for a hexapod: parameters, geometry, dynamics (proposed and
 legacy), batched integration, convergence time and the candidate filter/score.
 
-The public API is the contract of notes/CPG_API.md; see docs/cpg.md for the equations.
+The public API is everything in ``__all__`` below; docs/cpg.md has the equations.
 """
 
 from __future__ import annotations
