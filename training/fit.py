@@ -37,7 +37,7 @@ class FitConfig:
     ================  =======  ==================================================
     epochs            300      full-batch Adam steps per factor
     learning_rate     0.03     Adam step size
-    weight_decay      1e-2     L2 penalty (Adam's ``weight_decay``)
+    weight_decay      0.1      L2 penalty (Adam's ``weight_decay``)
     holdout_fraction  0.2      rows held out by :func:`heldout_report`
     seed              0        row split and training order
     ================  =======  ==================================================
@@ -45,7 +45,7 @@ class FitConfig:
 
     epochs: int = 300
     learning_rate: float = 0.03
-    weight_decay: float = 1e-2
+    weight_decay: float = 0.1
     holdout_fraction: float = 0.2
     seed: int = 0
 
