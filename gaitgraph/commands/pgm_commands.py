@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import time
 from pathlib import Path
 from typing import Any
@@ -43,27 +42,18 @@ _option_option = click.option(
 )
 
 
-def _models_dir() -> Path | None:
-    """training/data/models without importing the training package."""
-    spec = importlib.util.find_spec("training")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    return Path(next(iter(spec.submodule_search_locations))) / "data" / "models"
-
-
 def load_cli_graph(name: str, weights: str | None, *, need_weights: bool = True):
     """The graph named on the command line; says on stderr when presets are untrained."""
     import pgm
 
     if name in PRESETS:
-        models = _models_dir()
-        spec_file = models / f"{name}.json" if models else None
-        if spec_file is not None and spec_file.is_file():
-            return pgm.load_graph(spec_file, weights, require_weights=need_weights)
-        from cpg import DEFAULT_DOMAINS
+        from training.models import PRESETS as SHIPPED
+        from training.models import pretrained_path
 
-        build = pgm.fig5_graph if name == "fig5" else pgm.kent2021_graph
-        graph = build({k: list(v) for k, v in DEFAULT_DOMAINS.items()}, seed=0)
+        spec_file = pretrained_path(name)
+        if spec_file.is_file():
+            return pgm.load_graph(spec_file, weights, require_weights=need_weights)
+        graph = SHIPPED[name].factory(seed=0)()
         if weights is not None:
             pgm.load_weights(graph, weights)
         elif need_weights:
