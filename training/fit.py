@@ -15,19 +15,42 @@ log-likelihood when its factors form a directed model as the presets do) is repo
 against two baselines: uniform over each variable's domain, and each parameter's
 marginal frequency in the training rows (add-one smoothed). The shipped model is then
 trained again on *all* rows with the same settings.
+
+Regularisation by cross-validation
+----------------------------------
+Each factor is its own classifier, so each gets its own L2 weight decay, chosen by
+seeded k-fold cross-validation over a grid (:func:`select_weight_decays`): the value
+with the best mean held-out log-likelihood of that factor wins (ties go to the larger
+value). One decay for every factor under-fits some and over-fits others: the shipped
+mappings have 7 rows per (E, B), and with the former fixed 0.1 the fig5 step-length
+factors were pulled to their marginals, so the inferred step lengths hardly followed B
+(docs/training.md, "Regularisation"). :func:`heldout_report` selects on its training
+split only, so its held-out figures are not used for the choice.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import torch
 
-__all__ = ["FitConfig", "FactorFit", "FitReport", "fit_graph", "heldout_report"]
+__all__ = [
+    "DEFAULT_WEIGHT_DECAY_GRID",
+    "FactorFit",
+    "FitConfig",
+    "FitReport",
+    "WeightDecaySelection",
+    "fit_graph",
+    "heldout_report",
+    "select_weight_decays",
+]
+
+#: Weight decays tried per factor by :func:`select_weight_decays`.
+DEFAULT_WEIGHT_DECAY_GRID: tuple[float, ...] = (0.001, 0.003, 0.01, 0.03, 0.1, 0.3)
 
 
 @dataclass(frozen=True)
@@ -37,8 +60,10 @@ class FitConfig:
     ================  =======  ==================================================
     epochs            300      full-batch Adam steps per factor
     learning_rate     0.03     Adam step size
-    weight_decay      0.1      L2 penalty (Adam's ``weight_decay``)
+    weight_decay      0.1      L2 penalty (Adam's ``weight_decay``) of a factor
+                               that no selection gave a value
     holdout_fraction  0.2      rows held out by :func:`heldout_report`
+    folds             5        cross-validation folds of :func:`select_weight_decays`
     seed              0        row split and training order
     ================  =======  ==================================================
     """
@@ -47,6 +72,7 @@ class FitConfig:
     learning_rate: float = 0.03
     weight_decay: float = 0.1
     holdout_fraction: float = 0.2
+    folds: int = 5
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -56,6 +82,10 @@ class FitConfig:
             raise ValueError(f"learning_rate: expected > 0, got {self.learning_rate}")
         if not (0.0 < self.holdout_fraction < 1.0):
             raise ValueError(f"holdout_fraction: expected in (0, 1), got {self.holdout_fraction}")
+        if not (self.weight_decay >= 0):
+            raise ValueError(f"weight_decay: expected >= 0, got {self.weight_decay}")
+        if isinstance(self.folds, bool) or not isinstance(self.folds, int) or self.folds < 2:
+            raise ValueError(f"folds: expected an integer >= 2, got {self.folds!r}")
 
 
 @dataclass(frozen=True)
@@ -76,6 +106,7 @@ class FitReport:
     rows_train: int
     rows_heldout: int
     factors: tuple[FactorFit, ...] = field(default_factory=tuple)
+    weight_decays: dict[str, float] = field(default_factory=dict)
 
     @property
     def heldout_loglik(self) -> float:
@@ -97,6 +128,7 @@ class FitReport:
             "uniform_loglik": self.uniform_loglik,
             "marginal_loglik": self.marginal_loglik,
             "factors": [f.__dict__ for f in self.factors],
+            "weight_decays": dict(self.weight_decays),
         }
 
 
@@ -130,7 +162,7 @@ def _design(graph, factor, rows: Sequence[Mapping[str, Any]]):
     return torch.from_numpy(ctx), torch.from_numpy(onehot), torch.from_numpy(target)
 
 
-def _train_factor(graph, factor, rows, config: FitConfig) -> float:
+def _train_factor(graph, factor, rows, config: FitConfig, weight_decay: float) -> float:
     """Train one factor's network in place; return its mean training log-likelihood."""
     network = graph.factor(factor.name).network
     ctx, onehot, target = _design(graph, factor, rows)
@@ -140,7 +172,7 @@ def _train_factor(graph, factor, rows, config: FitConfig) -> float:
             network.context_scale.copy_(ctx.std(dim=0, correction=0).clamp_min(1e-3))
     torch.manual_seed(config.seed)  # Adam itself draws nothing; kept for determinism of ops
     optim = torch.optim.Adam(
-        network.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
+        network.parameters(), lr=config.learning_rate, weight_decay=weight_decay
     )
     network.train()
     loss = torch.tensor(0.0)
@@ -161,22 +193,99 @@ def _mean_loglik(graph, factor, rows) -> float:
     return float(logp[torch.arange(len(target)), target].mean())
 
 
-def fit_graph(graph, rows: Sequence[Mapping[str, Any]], config: FitConfig = FitConfig()) -> dict:
+def fit_graph(
+    graph,
+    rows: Sequence[Mapping[str, Any]],
+    config: FitConfig = FitConfig(),
+    weight_decays: Mapping[str, float] | None = None,
+) -> dict:
     """Train every neural factor of ``graph`` on ``rows`` in place.
 
     ``rows`` are mappings with a value for every context and every scope variable (a
-    mapping CSV read by :func:`training.mapping.read_mapping`). Returns factor name →
-    mean training log-likelihood (nats per row).
+    mapping CSV read by :func:`training.mapping.read_mapping`). ``weight_decays`` maps
+    factor names to their L2 penalty (e.g. :attr:`WeightDecaySelection.chosen`); a factor
+    it does not name gets ``config.weight_decay``. Returns factor name → mean training
+    log-likelihood (nats per row).
     """
     if not rows:
         raise ValueError("rows: expected at least one training row")
-    return {f.name: _train_factor(graph, f, rows, config) for f in graph.neural_factors()}
+    decays = dict(weight_decays or {})
+    unknown = set(decays) - {f.name for f in graph.neural_factors()}
+    if unknown:
+        raise ValueError(f"weight_decays: no neural factor named {sorted(unknown)}")
+    return {
+        f.name: _train_factor(graph, f, rows, config, decays.get(f.name, config.weight_decay))
+        for f in graph.neural_factors()
+    }
+
+
+@dataclass(frozen=True)
+class WeightDecaySelection:
+    """Per-factor weight decay chosen by k-fold cross-validation.
+
+    ``chosen``: factor → weight decay; ``cv_loglik``: factor → {weight decay: mean
+    held-out log-likelihood, nats per row}; ``folds``: k.
+    """
+
+    chosen: dict[str, float]
+    cv_loglik: dict[str, dict[float, float]]
+    folds: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "folds": self.folds,
+            "chosen": dict(self.chosen),
+            "cv_loglik": {f: {str(w): v for w, v in t.items()} for f, t in self.cv_loglik.items()},
+        }
+
+
+def select_weight_decays(
+    graph_factory,
+    rows: Sequence[Mapping[str, Any]],
+    grid: Sequence[float] = DEFAULT_WEIGHT_DECAY_GRID,
+    config: FitConfig = FitConfig(),
+) -> WeightDecaySelection:
+    """Choose each neural factor's weight decay by seeded ``config.folds``-fold CV.
+
+    Every fold trains a fresh ``graph_factory()`` per grid value on the other folds and
+    scores each factor's mean log-likelihood on the fold; per factor the grid value with
+    the best row-weighted mean wins, ties to the larger value (the simpler model).
+    """
+    grid = sorted({float(w) for w in grid})
+    if not grid or any(not (w >= 0 and math.isfinite(w)) for w in grid):
+        raise ValueError(f"grid: expected finite weight decays >= 0, got {list(grid)}")
+    if len(rows) < config.folds:
+        raise ValueError(f"rows: {len(rows)} rows are too few for {config.folds} folds")
+    order = np.random.default_rng(config.seed).permutation(len(rows))
+    folds = np.array_split(order, config.folds)
+    totals: dict[str, dict[float, float]] = {}
+    for held_idx in folds:
+        held_set = set(held_idx.tolist())
+        held = [rows[i] for i in held_idx]
+        train = [rows[i] for i in order if i not in held_set]
+        for w in grid:
+            graph = graph_factory()
+            fit_graph(graph, train, replace(config, weight_decay=w))
+            for f in graph.neural_factors():
+                per_factor = totals.setdefault(f.name, {v: 0.0 for v in grid})
+                per_factor[w] += _mean_loglik(graph, f, held) * len(held)
+    cv = {f: {w: t / len(rows) for w, t in table.items()} for f, table in totals.items()}
+    chosen = {f: max(sorted(table, reverse=True), key=table.__getitem__) for f, table in cv.items()}
+    return WeightDecaySelection(chosen=chosen, cv_loglik=cv, folds=config.folds)
 
 
 def heldout_report(
-    graph_factory, rows: Sequence[Mapping[str, Any]], config: FitConfig = FitConfig()
+    graph_factory,
+    rows: Sequence[Mapping[str, Any]],
+    config: FitConfig = FitConfig(),
+    weight_decay_grid: Sequence[float] | None = None,
 ) -> FitReport:
-    """Train a fresh graph (``graph_factory()``) on a seeded split and compare held-out fit."""
+    """Train a fresh graph (``graph_factory()``) on a seeded split and compare held-out fit.
+
+    With ``weight_decay_grid``, the factors' weight decays are selected by cross-validation
+    on the training split alone (:func:`select_weight_decays`); otherwise every factor
+    uses ``config.weight_decay``.
+    """
     rng = np.random.default_rng(config.seed)
     order = rng.permutation(len(rows))
     n_hold = max(1, int(round(config.holdout_fraction * len(rows))))
@@ -184,8 +293,13 @@ def heldout_report(
         raise ValueError(f"rows: {len(rows)} rows are too few to hold {n_hold} out")
     held = [rows[i] for i in order[:n_hold]]
     train = [rows[i] for i in order[n_hold:]]
+    decays = (
+        select_weight_decays(graph_factory, train, weight_decay_grid, config).chosen
+        if weight_decay_grid
+        else {}
+    )
     graph = graph_factory()
-    train_ll = fit_graph(graph, train, config)
+    train_ll = fit_graph(graph, train, config, decays)
     fits = []
     for f in graph.neural_factors():
         own = f.scope[0]
@@ -204,4 +318,11 @@ def heldout_report(
                 marginal_loglik=float(np.mean(marginal[held_idx])),
             )
         )
-    return FitReport(rows_train=len(train), rows_heldout=len(held), factors=tuple(fits))
+    return FitReport(
+        rows_train=len(train),
+        rows_heldout=len(held),
+        factors=tuple(fits),
+        weight_decays={
+            f.name: decays.get(f.name, config.weight_decay) for f in graph.neural_factors()
+        },
+    )

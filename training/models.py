@@ -14,12 +14,18 @@ name          preset              mapping                  CPG formulation
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from training.fit import FitConfig, fit_graph, heldout_report
+from training.fit import (
+    DEFAULT_WEIGHT_DECAY_GRID,
+    FitConfig,
+    fit_graph,
+    heldout_report,
+    select_weight_decays,
+)
 from training.mapping import mapping_path, read_mapping
 
 __all__ = ["PRESETS", "Preset", "models_dir", "pretrained_path", "fit_preset", "load_pretrained"]
@@ -66,13 +72,29 @@ def load_pretrained(name: str, directory: str | Path | None = None):
     return load_graph(path)
 
 
+def _display_path(path: Path) -> str:
+    """``path`` relative to the repository when it lies inside it (no machine paths in
+    the shipped provenance), else as given."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        return str(Path(path).resolve().relative_to(root))
+    except ValueError:
+        return str(path)
+
+
 def fit_preset(
     name: str,
     mapping_file: str | Path | None = None,
     out_dir: str | Path | None = None,
     config: FitConfig = FitConfig(),
+    weight_decay_grid: Sequence[float] | None = DEFAULT_WEIGHT_DECAY_GRID,
 ) -> dict[str, Any]:
-    """Held-out report, then train on all rows and save spec + safetensors; return a summary."""
+    """Held-out report, then train on all rows and save spec + safetensors; return a summary.
+
+    Each factor's weight decay is chosen by cross-validation over ``weight_decay_grid``
+    on all rows (the held-out report repeats the choice on its training split alone);
+    ``weight_decay_grid=None`` uses ``config.weight_decay`` for every factor.
+    """
     from pgm.spec import save_graph
 
     preset = PRESETS[name]
@@ -85,19 +107,25 @@ def fit_preset(
             f"found rows of {sorted(wrong)}"
         )
     factory = preset.factory(seed=config.seed)
-    report = heldout_report(factory, rows, config)
+    report = heldout_report(factory, rows, config, weight_decay_grid)
+    selection = (
+        select_weight_decays(factory, rows, weight_decay_grid, config)
+        if weight_decay_grid
+        else None
+    )
     graph = factory()
-    train_ll = fit_graph(graph, rows, config)
+    train_ll = fit_graph(graph, rows, config, selection.chosen if selection else None)
     spec_path = pretrained_path(name, out_dir)
     spec_path.parent.mkdir(parents=True, exist_ok=True)
     weights = save_graph(graph, spec_path)
     summary = {
         "graph": name,
-        "mapping": str(mapping_file),
+        "mapping": _display_path(mapping_file),
         "rows": len(rows),
-        "spec": str(spec_path),
-        "weights": str(weights),
+        "spec": _display_path(spec_path),
+        "weights": _display_path(Path(weights)),
         "config": config.__dict__,
+        "weight_decay_selection": selection.as_dict() if selection else None,
         "heldout": report.as_dict(),
         "train_loglik_all_rows": train_ll,
     }

@@ -57,24 +57,36 @@ def plot_field(curvature: float, out_file: str, extent: float | None, as_json: b
     help="Where to write <graph>.json/.safetensors (default: the package's models).",
 )
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Adam steps per factor.")
+@click.option(
+    "--weight-decay",
+    type=click.FloatRange(min=0.0),
+    default=None,
+    help="One L2 weight decay for every factor (default: each factor's own, chosen by "
+    "5-fold cross-validation over 0.001..0.3).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
-def train_fit(graphs, mappings, out_dir, epochs, seed, as_json) -> None:
+def train_fit(graphs, mappings, out_dir, epochs, weight_decay, seed, as_json) -> None:
     """Fit the factor networks of the presets on the GA mappings and save them."""
-    from training.fit import FitConfig
+    from training.fit import DEFAULT_WEIGHT_DECAY_GRID, FitConfig
     from training.models import fit_preset
 
     graphs = graphs or ("fig5", "kent2021")
     if mappings and len(mappings) != len(graphs):
         raise UserError(f"--mapping: give one per --graph ({len(graphs)}), got {len(mappings)}")
-    kwargs = {"seed": seed} if epochs is None else {"seed": seed, "epochs": epochs}
+    kwargs: dict = {"seed": seed}
+    if epochs is not None:
+        kwargs["epochs"] = epochs
+    if weight_decay is not None:
+        kwargs["weight_decay"] = weight_decay
     config = FitConfig(**kwargs)
+    grid = None if weight_decay is not None else DEFAULT_WEIGHT_DECAY_GRID
     results = []
     for i, name in enumerate(graphs):
         mapping = mappings[i] if mappings else None
         if mapping is not None and not Path(mapping).is_file():
             raise UserError(f"--mapping: no such file: {mapping}")
-        summary = fit_preset(name, mapping, out_dir, config)
+        summary = fit_preset(name, mapping, out_dir, config, grid)
         results.append(summary)
         if not as_json:
             h = summary["heldout"]

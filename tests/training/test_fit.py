@@ -7,7 +7,7 @@ import torch
 from pgm.factors import NeuralFactor
 from pgm.graph import FactorGraph
 from pgm.variables import Variable
-from training.fit import FitConfig, fit_graph, heldout_report
+from training.fit import FitConfig, fit_graph, heldout_report, select_weight_decays
 
 CONFIG = FitConfig(epochs=150, learning_rate=0.05, weight_decay=1e-3, seed=0)
 
@@ -79,8 +79,40 @@ def test_a_missing_context_is_named():
         fit_graph(_graph(), rows, CONFIG)
 
 
+def test_cross_validation_picks_each_factors_own_weight_decay():
+    # fx is a near-deterministic function of E: a huge penalty flattens it towards the
+    # marginal, so the small decay must win; the choice is made per factor.
+    config = FitConfig(epochs=80, learning_rate=0.05, folds=3, seed=0)
+    selection = select_weight_decays(_graph, _rows(150), grid=(1e-3, 30.0), config=config)
+    assert set(selection.chosen) == {"fx", "fy"}
+    assert selection.chosen["fx"] == 1e-3
+    table = selection.cv_loglik["fx"]
+    assert table[1e-3] > table[30.0] + 0.3
+    assert selection.folds == 3
+
+
+def test_selected_decays_reach_the_training_and_the_report():
+    config = FitConfig(epochs=60, learning_rate=0.05, folds=2, seed=0)
+    report = heldout_report(_graph, _rows(120), config, weight_decay_grid=(1e-3, 30.0))
+    assert set(report.weight_decays) == {"fx", "fy"}
+    assert report.weight_decays["fx"] == 1e-3
+    with pytest.raises(ValueError, match="no neural factor named"):
+        fit_graph(_graph(), _rows(20), config, {"nope": 0.1})
+
+
+def test_cross_validation_rejects_a_bad_grid():
+    with pytest.raises(ValueError, match="grid"):
+        select_weight_decays(_graph, _rows(30), grid=(-1.0,), config=CONFIG)
+
+
 @pytest.mark.parametrize(
-    "field, kw", [("epochs", {"epochs": 0}), ("holdout_fraction", {"holdout_fraction": 1.0})]
+    "field, kw",
+    [
+        ("epochs", {"epochs": 0}),
+        ("holdout_fraction", {"holdout_fraction": 1.0}),
+        ("folds", {"folds": 1}),
+        ("weight_decay", {"weight_decay": -0.1}),
+    ],
 )
 def test_bad_fit_config_names_the_field(field, kw):
     with pytest.raises(ValueError, match=field):
