@@ -20,6 +20,8 @@ writes ``episodes.jsonl`` (one SPEC §8 object per episode) and ``cells.json`` i
     perception = "ground_truth"  # or "depth_camera"
     [evaluate.terrain]           # the non-flat terrain (sim.terrain.TerrainConfig fields)
     intensity_per_m2 = 2.0
+    [evaluate.controller_options.proposed]   # options of one controller
+    top_k = 8                    # (sim.inference_controllers.InferenceController)
 
 Repeat r of every cell uses the episode seed ``SeedSequence([seed, r])``, so all
 controllers meet the same terrain and start offsets in a repeat.
@@ -46,6 +48,7 @@ _EVALUATE_KEYS = {
     "controllers", "paths", "path_file", "terrains", "repeats", "seed", "backend",
     "executor", "ray_address", "workers", "time_limit_s", "replan_period_s", "perception",
     "lookahead_m", "control_period_steps", "terrain", "graphs", "conditions",
+    "controller_options",
 }  # fmt: skip
 #: fault-condition keys (``[[evaluate.conditions]]``) -> what they change in an episode
 _CONDITION_KEYS = {
@@ -209,8 +212,18 @@ def build_episode_configs(settings: dict[str, Any]) -> list:
                 "graph_file": _graph_file(name, settings.get("graphs", {})),
             }
         )
-        make_controller(name, opts)  # a bad option fails here, once, not in every episode
+        extra = dict(settings.get("controller_options", {}).get(name, {}))
+        opts = {**opts, **extra}
+        try:
+            make_controller(name, opts)  # a bad option fails here, once, not in every episode
+        except TypeError as exc:  # an option the controller does not take
+            raise UserError(
+                f"--option: controller {name!r} does not take the options {sorted(extra)}: {exc}"
+            ) from exc
         options[name] = opts
+    unused = sorted(set(settings.get("controller_options", {})) - set(controllers))
+    if unused:
+        raise UserError(f"--option: {unused} are not among the controllers {controllers}")
     paths = _load_paths(settings["paths"], settings["path_file"])
     terrains = _terrain_configs(settings["terrains"], settings["terrain"])
     repeats = int(settings["repeats"])
@@ -291,6 +304,32 @@ def _graph_options(items: tuple[str, ...]) -> dict[str, str]:
     return graphs
 
 
+def _controller_option_items(items: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+    """``CONTROLLER.KEY=VALUE`` items -> {controller: {key: value}}; VALUE is read as JSON
+    (numbers, true/false, lists, quoted strings) and kept as text when it is not JSON."""
+    options: dict[str, dict[str, Any]] = {}
+    for item in items:
+        lhs, sep, text = item.partition("=")
+        name, dot, key = lhs.partition(".")
+        if not sep or not dot or not name.strip() or not key.strip():
+            raise UserError(f"--option: expected CONTROLLER.KEY=VALUE, got {item!r}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        options.setdefault(name.strip(), {})[key.strip()] = value
+    return options
+
+
+def _merge_controller_options(table: Any, items: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+    if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
+        raise UserError("[evaluate.controller_options]: expected one table per controller")
+    merged = {name: dict(opts) for name, opts in table.items()}
+    for name, opts in _controller_option_items(items).items():
+        merged.setdefault(name, {}).update(opts)
+    return merged
+
+
 def _progress(total: int, label: str):
     from tqdm import tqdm
 
@@ -334,6 +373,14 @@ def _progress(total: int, label: str):
     "(default: the shipped fig5 for proposed, kent2021 for kent2021).",
 )
 @click.option(
+    "--option",
+    "option_items",
+    multiple=True,
+    metavar="CONTROLLER.KEY=VALUE",
+    help="An option of one controller, e.g. proposed.top_k=8 or proposed.time_weight=0 "
+    "(repeatable; VALUE is read as JSON). See sim.inference_controllers for the options.",
+)
+@click.option(
     "--executor",
     type=click.Choice(["serial", "process", "ray"]),
     default=None,
@@ -350,7 +397,8 @@ def _progress(total: int, label: str):
 )
 @json_option
 def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats, seed, backend,
-             graph_items, executor, ray_address, workers, out_dir, as_json) -> None:  # fmt: skip
+             graph_items, option_items, executor, ray_address, workers, out_dir,
+             as_json) -> None:  # fmt: skip
     """Run path-following episodes and write episodes.jsonl (SPEC §8).
 
     Cells are controllers x paths x terrains, each run --repeats times; repeat r uses
@@ -358,8 +406,9 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     per episode) and cells.json. A --config TOML file may hold the same settings in an
     [evaluate] table (keys: controllers, paths, path_file, terrains, repeats, seed,
     backend, executor, ray_address, workers, time_limit_s, replan_period_s, perception,
-    lookahead_m, control_period_steps, and an [evaluate.terrain] table of
-    sim.terrain.TerrainConfig fields for the non-flat terrain); options win.
+    lookahead_m, control_period_steps, an [evaluate.terrain] table of
+    sim.terrain.TerrainConfig fields for the non-flat terrain, and
+    [evaluate.controller_options.NAME] tables); options win.
     """
     table = _read_config(config_file)
     settings = {
@@ -382,6 +431,8 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
         "control_period_steps": table.get("control_period_steps", 1),
         "terrain": dict(table.get("terrain", {})),
         "graphs": {**dict(table.get("graphs", {})), **_graph_options(graph_items)},
+        "controller_options": _merge_controller_options(
+            table.get("controller_options", {}), option_items),
     }  # fmt: skip
     if path_file is not None and paths_text is not None:
         raise UserError("use either --paths or --path-file, not both")

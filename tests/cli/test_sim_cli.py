@@ -70,6 +70,25 @@ def test_render_writes_a_gif(tmp_path):
     assert json.loads(r.stdout)["sim_s"] == pytest.approx(1.0)
 
 
+def test_controller_options_from_the_command_line_and_the_config(tmp_path):
+    out = tmp_path / "res"
+    config = tmp_path / "opts.toml"
+    config.write_text("[evaluate]\ntime_limit_s = 2.0\nexecutor = 'serial'\n")
+    r = _gaitgraph(
+        "evaluate", "--config", str(config), "--controllers", "proposed", "--paths", "1",
+        "--terrains", "flat", "--option", "proposed.top_k=2", "--out", str(out), "--json",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["cells"][0]["episodes"] == 1
+    config.write_text(
+        "[evaluate]\ntime_limit_s = 2.0\nexecutor = 'serial'\n"
+        "[evaluate.controller_options.proposed]\ntop_k = 'many'\n"
+    )
+    r = _gaitgraph("evaluate", "--config", str(config), "--controllers", "proposed",
+                   "--paths", "1", "--terrains", "flat", "--out", str(out))  # fmt: skip
+    assert r.returncode == 2 and "top_k" in r.stderr and "Traceback" not in r.stderr
+
+
 @pytest.mark.parametrize(
     "args, word",
     [
@@ -80,8 +99,24 @@ def test_render_writes_a_gif(tmp_path):
         (["evaluate", "--repeats", "0"], "--repeats"),
         (["evaluate", "--ray-address", "auto"], "--executor ray"),
         (["render", "--out", "walk.png"], "--out"),
+        (["evaluate", "--controllers", "proposed", "--option", "top_k=8"], "CONTROLLER.KEY"),
+        (["evaluate", "--controllers", "proposed", "--option", "proposed.beam=8"], "beam"),
+        (["evaluate", "--controllers", "proposed", "--option", "proposed.top_k=0"], "top_k"),
+        (["evaluate", "--controllers", "baseline", "--option", "kent2021.top_k=2"], "kent2021"),
     ],
-    ids=["one-point-path", "controller", "path", "terrain", "repeats", "ray-address", "render-out"],
+    ids=[
+        "one-point-path",
+        "controller",
+        "path",
+        "terrain",
+        "repeats",
+        "ray-address",
+        "render-out",
+        "option-form",
+        "option-unknown",
+        "option-value",
+        "option-controller",
+    ],
 )
 def test_bad_inputs_exit_2_with_one_line(tmp_path, args, word):
     one = tmp_path / "one.csv"
