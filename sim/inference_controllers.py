@@ -10,6 +10,13 @@ removed and the rest scored s(P) = w_p·p(P) + w_t·(horizon − T_P), p normali
 the candidate set (:func:`cpg.candidate_scores`); the best is executed on the
 **proposed** CPG.
 
+How many candidates (``top_k``, default 4, the 4 best of the width-16 beam): p is
+normalised over the k candidates, so it shrinks like 1/k while the time term
+w_t·(2 − T_P) does not (0–0.2 with the paper's weights). With k = 16 (p ≈ 0.06 each) the
+time term decides: the running gait, T_P = 0, or any fast-converging low-probability
+candidate wins, whatever its fit to the new B. k was chosen among 4, 8 and 16 on
+development seeds, not the evaluation's (docs/results.md, "Choosing k").
+
 Shared conventions
 ==================  ================================================================
 graph_file          spec file of the trained graph (pgm's format; weights beside it).
@@ -64,7 +71,7 @@ class InferenceController:
     graph_file       trained graph spec (see module table)                  required
     backend          pgm backend name                                       ``beam``
     backend_options  options of the backend (e.g. ``{"width": 16}``)        none
-    top_k            candidates asked for (1 = MAP)                         16 / 1
+    top_k            candidates asked for (1 = MAP); see below              4 / 1
     filter           simulate T_P and score s(P) (proposed) or not           --
     formulation      CPG formulation executed                               --
     prob_weight      w_p of s(P)                                            1.0
@@ -81,7 +88,7 @@ class InferenceController:
         graph_file: Any = None,
         backend: str = "beam",
         backend_options: Mapping[str, Any] | None = None,
-        top_k: int = 16,
+        top_k: int = 4,
         prob_weight: float = 1.0,
         time_weight: float = 0.1,
         context_range: Mapping[str, tuple[float, float]] | None = None,
