@@ -474,15 +474,16 @@ def run_episode(
                     )[0]
                 )
                 timing["convergence_s"] += time.perf_counter() - t3
-        replans.append(
-            {
-                "t": round(t, 6),
-                "E": e,
-                "B": b,
-                "params": decision.params.as_assignment(),
-                "T_P": t_p if math.isfinite(t_p) else None,
-            }
-        )
+        record = {
+            "t": round(t, 6),
+            "E": e,
+            "B": b,
+            "params": decision.params.as_assignment(),
+            "T_P": t_p if math.isfinite(t_p) else None,
+        }
+        if "B_query" in decision.info:  # the B an inference controller asked its graph for
+            record["B_query"] = float(decision.info["B_query"])
+        replans.append(record)
         return decision.params, new_formulation
 
     try:

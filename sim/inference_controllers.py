@@ -28,6 +28,11 @@ negative curvature  the graph is asked for |B|; for B < 0 the answer is mirrored
 context range       E and |B| are clipped to the range the graph was trained on
                     (``context_range``, default E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m):
                     the networks are not trusted to extrapolate
+curvature feedback  B is corrected by the curvature the robot walked since the last
+                    replan before the graph is asked (:mod:`sim.curvature_feedback`,
+                    gain 0.5; ``curvature_gain = 0`` feeds pure pursuit's B directly,
+                    as the paper does); both controllers use it, so Table I compares
+                    the paper's two designs with the same loop
 missing d           a graph without ``d`` (kent2021) gets d = 2 (ellipse)
 no survivor         (proposed) if no candidate converges within the horizon, the
                     running parameters are kept (recorded as ``info.kept = True``);
@@ -45,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from sim.controllers import Observation, Plan
+from sim.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
 
 __all__ = ["InferenceController", "make_kent2021", "make_proposed"]
 
@@ -77,6 +83,7 @@ class InferenceController:
     prob_weight      w_p of s(P)                                            1.0
     time_weight      w_t of s(P) (1/s)                                      0.1
     context_range    name -> (lo, hi) clipping of E and |B|                 see above
+    curvature_gain   gain of the curvature feedback (0 = off)               0.5
     ===============  =====================================================  ==========
     """
 
@@ -94,6 +101,7 @@ class InferenceController:
         context_range: Mapping[str, tuple[float, float]] | None = None,
         graph: Any = None,
         cpg_config: Any = None,
+        curvature_gain: float = 0.5,
     ) -> None:
         from cpg import CPGConfig
         from pgm.infer import make_backend
@@ -110,12 +118,13 @@ class InferenceController:
         self.time_weight = float(time_weight)
         self.context_range = {**_DEFAULT_RANGE, **dict(context_range or {})}
         self.cpg_config = cpg_config if cpg_config is not None else CPGConfig()
+        self.feedback = CurvatureFeedback(CurvatureFeedbackConfig(gain=curvature_gain))
         missing = set(self.graph.contexts) - {"E", "B"}
         if missing:
             raise ValueError(f"{name} controller: the graph needs unknown contexts {missing}")
 
     def _context(self, observation: Observation) -> dict[str, float]:
-        values = {"E": observation.E, "B": abs(observation.B)}
+        values = {"E": observation.E, "B": abs(observation.B)}  # B: already corrected
         out = {}
         for key, value in values.items():
             lo, hi = self.context_range[key]
@@ -136,11 +145,17 @@ class InferenceController:
         return params, np.asarray(result.probs, dtype=float)
 
     def plan(self, observation: Observation) -> Plan:
+        from dataclasses import replace
+
         from cpg import candidate_scores, convergence_times
 
+        b_query = observation.B
+        if math.isfinite(observation.B):
+            b_query = self.feedback.query(observation.pose, observation.B)
+        observation = replace(observation, B=b_query)
         params, probs = self._candidates(observation)
         if not self.use_filter:
-            return Plan(params[0], formulation=self.formulation)
+            return Plan(params[0], formulation=self.formulation, info={"B_query": b_query})
         if observation.cpg_state is None:
             t_p = np.zeros(len(params))
         else:
@@ -156,14 +171,19 @@ class InferenceController:
             return Plan(
                 observation.params,
                 formulation=self.formulation,
-                info={"kept": True, "candidates": len(params), "survivors": 0},
+                info={"kept": True, "candidates": len(params), "survivors": 0, "B_query": b_query},
             )
         best = int(np.argmax(scores)) if survivors else 0
         return Plan(
             params[best],
             formulation=self.formulation,
             T_P=float(t_p[best]) if math.isfinite(t_p[best]) else None,
-            info={"kept": False, "candidates": len(params), "survivors": survivors},
+            info={
+                "kept": False,
+                "candidates": len(params),
+                "survivors": survivors,
+                "B_query": b_query,
+            },
         )
 
 

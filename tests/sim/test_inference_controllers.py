@@ -82,3 +82,32 @@ def test_controller_replans_at_the_configured_rate(graph_files, name):
     times = [r["t"] for r in result.replans]
     assert times == pytest.approx([0.5 * i for i in range(len(times))])
     assert len(times) == 8
+
+
+@pytest.mark.parametrize("name", ["proposed", "kent2021"])
+def test_curvature_feedback_corrects_the_b_the_graph_is_asked(graph_files, name):
+    ctrl = make_controller(name, {"graph_file": graph_files[name]})
+    first = ctrl.plan(Observation(0.0, (0.0, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
+    assert first.info["B_query"] == pytest.approx(0.4)
+    # One second later the robot has walked 0.5 m straight: 0.4 1/m short.
+    second = ctrl.plan(Observation(1.0, (0.5, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
+    assert second.info["B_query"] == pytest.approx(0.4 + 0.5 * 0.4)
+    off = make_controller(name, {"graph_file": graph_files[name], "curvature_gain": 0.0})
+    off.plan(Observation(0.0, (0.0, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
+    plan = off.plan(Observation(1.0, (0.5, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
+    assert plan.info["B_query"] == pytest.approx(0.4)
+
+
+def test_episodes_record_the_corrected_b(graph_files):
+    path = builtin_path(2)
+    result = run_episode(
+        EpisodeConfig(
+            path=path,
+            controller="proposed",
+            controller_options={"graph_file": graph_files["proposed"]},
+            time_limit_s=4.0,
+        )
+    )
+    assert result.failure_reason in (None, "time_limit")
+    assert all("B_query" in r for r in result.replans)
+    assert result.replans[0]["B_query"] == pytest.approx(result.replans[0]["B"])
