@@ -66,7 +66,7 @@ def main() -> None:
             ctrl.plan(o)
             times.append((time.perf_counter() - t0) * 1e3)
         print(
-            f"proposed inference step (fig5 networks + beam-16 top-16 + T_P filter + s(P)): "
+            f"proposed inference step (fig5 networks + beam-16 top-4 + T_P filter + s(P)): "
             f"median {statistics.median(times):.2f} ms, p90 {np.percentile(times, 90):.2f} ms "
             "(goal <= 5 ms)"
         )
