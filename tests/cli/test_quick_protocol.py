@@ -1,0 +1,45 @@
+"""configs/quick.toml end to end (issue 6): every controller, both terrains, through the
+process runner, on a shortened path given with --path-file."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_quick_protocol_writes_table1_plots_and_episodes(tmp_path):
+    short = tmp_path / "short.csv"
+    s = np.linspace(0.0, 2.0, 21)
+    rows = ["x,y"] + [f"{x:.6f},{0.1 * x * x:.6f}" for x in s]
+    short.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "quick"
+    r = subprocess.run(
+        [sys.executable, "-m", "gaitgraph.cli", "evaluate",
+         "--config", str(ROOT / "configs" / "quick.toml"), "--path-file", str(short),
+         "--out", str(out), "--json"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    cells = json.loads(r.stdout)["cells"]
+    assert {(c["controller"], c["terrain"]) for c in cells} == {
+        (c, t) for c in ("baseline", "kent2021", "proposed") for t in ("flat", "nonflat")
+    }
+    assert all(c["episodes"] == 2 for c in cells)
+    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(records) == 12
+    assert all(rec["path"] == "short" for rec in records)
+    table = (out / "table1.md").read_text()
+    assert "**Flat Terrain**" in table and "**Non-flat Terrain**" in table
+    for name in ("Baseline", "Kent et al. [7]", "Proposed"):
+        assert name in table
+    assert (out / "table1.csv").read_text().count("\n") >= 6
+    for png in ("paths_flat.png", "paths_nonflat.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # On a 2 m gentle curve every controller reaches the end in most runs.
+    assert sum(rec["success"] for rec in records) >= 9
