@@ -9,6 +9,7 @@ from typing import Any
 import click
 
 from gaitgraph.errors import UserError
+from gaitgraph.options import parse_option_value, split_scoped_option
 from gaitgraph.output import emit_json, json_option
 
 __all__ = ["compare_backends", "infer", "plot_graph"]
@@ -94,22 +95,13 @@ def _parse_contexts(items: tuple[str, ...], particle_weights: str | None):
     return pgm.Context.particles(values, weights)
 
 
-def _parse_value(text: str) -> Any:
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    return text
-
-
 def _parse_options(items: tuple[str, ...]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise UserError(f"--option: expected KEY=VALUE, got {item!r}")
-        out[key] = _parse_value(text)
+        out[key] = parse_option_value(text)
     return out
 
 
@@ -228,13 +220,12 @@ def compare_backends(
             )
     per_backend: dict[str, dict[str, Any]] = {n: {} for n in names}
     for item in options:
-        key, sep, text = item.partition("=")
-        be_name, dot, opt = key.partition(".")
-        if not sep or not dot or be_name not in per_backend:
+        be_name, opt, text = split_scoped_option(item, "BACKEND")
+        if be_name not in per_backend:
             raise UserError(
                 f"--option: expected BACKEND.KEY=VALUE for a listed backend, got {item!r}"
             )
-        per_backend[be_name][opt] = _parse_value(text)
+        per_backend[be_name][opt] = parse_option_value(text)
     bounds = {c: _PRESET_CONTEXT_RANGES.get(c, (0.0, 1.0)) for c in graph.contexts}
     for item in ranges:
         name, sep, text = item.partition("=")

@@ -39,6 +39,7 @@ from typing import Any
 import click
 
 from gaitgraph.errors import UserError
+from gaitgraph.options import parse_option_value, split_scoped_option
 from gaitgraph.output import emit_json, json_option, to_jsonable
 
 __all__ = ["evaluate", "plot_paths", "render"]
@@ -305,19 +306,11 @@ def _graph_options(items: tuple[str, ...]) -> dict[str, str]:
 
 
 def _controller_option_items(items: tuple[str, ...]) -> dict[str, dict[str, Any]]:
-    """``CONTROLLER.KEY=VALUE`` items -> {controller: {key: value}}; VALUE is read as JSON
-    (numbers, true/false, lists, quoted strings) and kept as text when it is not JSON."""
+    """``CONTROLLER.KEY=VALUE`` items -> {controller: {key: value}} (gaitgraph.options)."""
     options: dict[str, dict[str, Any]] = {}
     for item in items:
-        lhs, sep, text = item.partition("=")
-        name, dot, key = lhs.partition(".")
-        if not sep or not dot or not name.strip() or not key.strip():
-            raise UserError(f"--option: expected CONTROLLER.KEY=VALUE, got {item!r}")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        options.setdefault(name.strip(), {})[key.strip()] = value
+        name, key, text = split_scoped_option(item, "CONTROLLER")
+        options.setdefault(name, {})[key] = parse_option_value(text)
     return options
 
 
