@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -145,8 +146,6 @@ class InferenceController:
         return params, np.asarray(result.probs, dtype=float)
 
     def plan(self, observation: Observation) -> Plan:
-        from dataclasses import replace
-
         from cpg import candidate_scores, convergence_times
 
         b_query = observation.B
