@@ -20,6 +20,7 @@ import numpy as np
 
 from pgm.context import Context, as_context
 from pgm.errors import SpecError
+from pgm.factors.tabular import TabularFactor
 from pgm.graph import FactorGraph
 
 __all__ = [
@@ -145,22 +146,71 @@ def mix_particles(tables: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 
 def evaluate(graph: FactorGraph, context: Context | Mapping[str, float] | None) -> LogTables:
-    """Evaluate every factor of ``graph`` at ``context`` (networks run once, batched)."""
+    """Evaluate every factor of ``graph`` at ``context`` (networks run once, batched).
+
+    Tables of factors that take no context (:class:`~pgm.factors.TabularFactor`, whose
+    tables are read-only) are laid out once per graph and reused, so a graph of tables
+    at a single context costs no copying per call.
+    """
     ctx = check_context(graph, context)
+    single = ctx.weights.shape[0] == 1
+    constant = graph.memo(("constant tables",), lambda: _constant_tables(graph))
+    if single and constant.whole is not None:
+        return constant.whole
     axes_all: list[tuple[int, ...]] = []
     tables: list[np.ndarray] = []
     matrices: dict[tuple[str, ...], np.ndarray] = {}  # factors often share their inputs
-    for f in graph.factors:
-        scope_axes = graph.scope_axes(f)
+    for f, fixed in zip(graph.factors, constant.tables):
+        if single and fixed is not None:
+            axes_all.append(fixed[0])
+            tables.append(fixed[1])
+            continue
         if f.context not in matrices:
             matrices[f.context] = ctx.matrix(f.context)
-        mixed = mix_particles(f.table(matrices[f.context]), ctx.weights)
-        order = tuple(sorted(range(len(scope_axes)), key=scope_axes.__getitem__))
-        axes_all.append(tuple(scope_axes[i] for i in order))
-        if order != tuple(range(len(order))):
-            mixed = np.ascontiguousarray(np.transpose(mixed, order))
-        tables.append(mixed)
+        axes, table = _sorted_axes(
+            graph, f, mix_particles(f.table(matrices[f.context]), ctx.weights)
+        )
+        axes_all.append(axes)
+        tables.append(table)
     return LogTables(sizes=graph.sizes, axes=tuple(axes_all), tables=tuple(tables))
+
+
+def _sorted_axes(graph: FactorGraph, f, table: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
+    """The table's axes in increasing variable index, and the table laid out that way."""
+    scope_axes = graph.scope_axes(f)
+    order = tuple(sorted(range(len(scope_axes)), key=scope_axes.__getitem__))
+    if order != tuple(range(len(order))):
+        table = np.ascontiguousarray(np.transpose(table, order))
+    return tuple(scope_axes[i] for i in order), table
+
+
+@dataclass(frozen=True, eq=False)
+class _ConstantTables:
+    """Per factor (axes, read-only table) when it takes no context, else None; ``whole``
+    the graph's LogTables when every factor does (one particle)."""
+
+    tables: tuple[tuple[tuple[int, ...], np.ndarray] | None, ...]
+    whole: LogTables | None
+
+
+def _constant_tables(graph: FactorGraph) -> _ConstantTables:
+    out: list[tuple[tuple[int, ...], np.ndarray] | None] = []
+    for f in graph.factors:
+        if type(f) is TabularFactor:  # its table is read-only; a subclass may differ
+            axes, table = _sorted_axes(graph, f, f.log_potential)
+            table = table.view()
+            table.setflags(write=False)
+            out.append((axes, table))
+        else:
+            out.append(None)
+    whole = None
+    if all(t is not None for t in out):
+        whole = LogTables(
+            sizes=graph.sizes,
+            axes=tuple(t[0] for t in out),
+            tables=tuple(t[1] for t in out),
+        )
+    return _ConstantTables(tuple(out), whole)
 
 
 def check_context(graph: FactorGraph, context: Context | Mapping[str, float] | None) -> Context:

@@ -2,7 +2,10 @@
 
 :func:`elimination_cost` replays the elimination on the tables' scopes only (sets of
 variable indices and list lengths, no arrays): per bucket the clique (the union of its
-scopes), whose table has Π(domain sizes) entries times the length of its k-best lists.
+scopes), whose table has Π(domain sizes) entries times the length of its k-best lists
+(sum-product: ``marginals``, ``log_partition``, ``sample``). The k-best max-product of
+``exact`` is costed by its own plan (:func:`pgm.infer.kbest_plan.plan_kbest`), which adds
+up every array it holds at once; :func:`check_plan` checks it.
 """
 
 from __future__ import annotations
@@ -12,12 +15,14 @@ from dataclasses import dataclass
 
 from pgm.errors import MemoryBudgetError
 from pgm.graph import FactorGraph
+from pgm.infer.kbest_plan import KBestPlan
 from pgm.tables import LogTables
 
 __all__ = [
     "DEFAULT_MEMORY_BUDGET",
     "EliminationCost",
     "check_budget",
+    "check_plan",
     "elimination_cost",
     "out_of_memory",
 ]
@@ -103,10 +108,29 @@ def check_budget(
     return cost
 
 
-def out_of_memory(who: str, cost: EliminationCost, budget: int) -> MemoryBudgetError:
-    """The error for an elimination the machine could not hold although its largest table
-    fits the budget: the budget counts one table, while an elimination keeps every
-    intermediate (and k-best back-pointers) until it is traced back. Never a bare
+def check_plan(who: str, plan: KBestPlan, budget: int) -> KBestPlan:
+    """``plan``, or :class:`MemoryBudgetError` if what it holds at once (the scores of the
+    live messages, the back-pointer codes kept and one block's temporaries, all counted
+    in bytes of their own types) exceeds ``budget`` bytes."""
+    if plan.peak_bytes > budget:
+        raise MemoryBudgetError(
+            f"{who}: elimination at induced width {plan.induced_width} would hold "
+            f"{_gb(plan.peak_bytes)} at once (largest table {plan.largest_table} entries), "
+            f"above the memory budget of {_gb(budget)}; use the 'beam' backend (approximate "
+            f"MAP) or 'sample' (Gibbs sampling beyond the budget) instead, ask for a smaller "
+            f"top_k, or raise memory_budget",
+            plan.induced_width,
+            plan.largest_table,
+            plan.peak_bytes,
+            budget,
+        )
+    return plan
+
+
+def out_of_memory(who: str, cost: EliminationCost | KBestPlan, budget: int) -> MemoryBudgetError:
+    """The error for an elimination the machine could not hold although it fits the budget
+    (the machine has less free memory than the budget; for marginals also: the budget
+    counts one table, while the downward pass keeps every clique table). Never a bare
     MemoryError (issue 14)."""
     return MemoryBudgetError(
         f"{who}: elimination at induced width {cost.induced_width} (largest table "

@@ -96,12 +96,12 @@ def rank(
         idx, scores, flat = idx[keep], scores[keep], flat[keep]
         order = np.lexsort((flat, -scores))[:top_k]
     else:
-        idx = np.unique(idx, axis=0)
+        idx = np.unique(idx, axis=0)  # rows come back sorted like the index tuples
         scores = tables.score(idx)
         keep = np.isfinite(scores)
         idx, scores = idx[keep], scores[keep]
-        order = np.lexsort([idx[:, j] for j in range(idx.shape[1] - 1, -1, -1)] + [-scores])
-        order = order[:top_k]
+        # stable: equal scores keep the tuples' order (a lexsort over n keys costs ~n² memory)
+        order = np.argsort(-scores, kind="stable")[:top_k]
     idx, scores = tables.full_indices(idx[order]), scores[order]
     if scores.size:
         z = np.exp(scores - scores[0])

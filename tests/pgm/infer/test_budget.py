@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tracemalloc
 
 import numpy as np
 import pytest
 
-from pgm import FactorGraph, MemoryBudgetError, TabularFactor, Variable, infer, marginals
+from pgm import FactorGraph, MemoryBudgetError, TabularFactor, Variable, evaluate, infer, marginals
+from pgm.infer import Exact, search
+from pgm.infer.kbest_plan import MIN_BLOCK_ENTRIES
 
 
 def _grid(rows, cols, states, seed=0):
@@ -28,13 +31,46 @@ def _grid(rows, cols, states, seed=0):
     return FactorGraph(variables, factors)
 
 
-@pytest.mark.parametrize("top_k", [5, 16])
-def test_kbest_peak_is_within_k_times_the_top1_peak(graph_case, top_k):
+def _traced_peak(fn) -> int:
+    """Peak bytes tracemalloc sees allocated during one call of ``fn`` (numpy reports
+    its arrays to tracemalloc)."""
+    assert not tracemalloc.is_tracing()
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("top_k", [1, 5, 16])
+def test_the_reported_peak_bounds_what_a_search_holds(graph_case, top_k):
+    # stats["peak_bytes"] is what the budget is checked against before anything is
+    # allocated: it must be at least what the search really holds (numpy arrays and
+    # Python objects alike), or a search the budget admits could run out of memory
     graph, context, _ = graph_case
-    one = infer(graph, context, 1, "exact").stats["largest_table"]
-    got = infer(graph, context, top_k, "exact")
-    assert got.stats["largest_table"] <= top_k * one
-    assert got.stats["peak_bytes"] == 8 * got.stats["largest_table"]
+    tables = evaluate(graph, context)
+    got = search(Exact(), graph, tables, top_k)  # plans (cached per evidence pattern)
+    peak = _traced_peak(lambda: search(Exact(), graph, tables, top_k))
+    assert peak <= got.stats["peak_bytes"]
+    assert got.stats["peak_bytes"] >= 8 * got.stats["largest_table"]
+
+
+@pytest.mark.parametrize("shape", [(5, 5, 5), (6, 6, 4)], ids=["5x5x5", "6x6x4"])
+def test_top5_holds_at_most_5x_what_top1_holds_on_a_grid(shape):
+    # loopy grids whose buckets multiply k-lists over cliques of 10^3-10^4 states; the
+    # previous elimination (k-list products built whole, then maxed out) held 6.0x and
+    # 5.3x top-1's memory here (tracemalloc), now about 3x
+    graph = _grid(*shape)
+    tables = evaluate(graph, None)
+    one, five = search(Exact(), graph, tables, 1), search(Exact(), graph, tables, 5)
+    peak1 = _traced_peak(lambda: search(Exact(), graph, tables, 1))
+    peak5 = _traced_peak(lambda: search(Exact(), graph, tables, 5))
+    assert peak5 <= 5 * peak1
+    assert five.stats["peak_bytes"] <= 5 * one.stats["peak_bytes"]
+    assert peak1 <= one.stats["peak_bytes"] and peak5 <= five.stats["peak_bytes"]
+    assert five.log_potentials[0] == one.log_potentials[0]
+    assert np.all(np.diff(five.log_potentials) <= 0) and len(five) == 5
 
 
 @pytest.mark.parametrize("top_k", [5, 16, 40])
@@ -45,21 +81,26 @@ def test_kbest_peak_on_a_loopy_grid(top_k):
     got = infer(graph, None, top_k, "exact")
     want = infer(graph, None, top_k, "enumerate")
     np.testing.assert_allclose(got.log_potentials, want.log_potentials, atol=1e-9)
-    assert got.stats["largest_table"] <= top_k * one
-    # all-pairs products would have needed k² lists on the largest clique
+    # all-pairs products would have needed k² lists on the largest clique (here the
+    # k-list merges of cliques this small run in one pass of about k·ln k pairs each;
+    # blocks are cut only above MIN_BLOCK_ENTRIES)
     assert got.stats["largest_table"] < top_k * top_k * one
+    assert got.stats["largest_table"] <= max(top_k * one, MIN_BLOCK_ENTRIES)
 
 
 def test_exact_refuses_beyond_the_budget_with_width_and_size():
     graph = _grid(5, 5, 3)
     ok = infer(graph, None, 4, "exact")
-    width = ok.stats["induced_width"]
+    width, peak = ok.stats["induced_width"], ok.stats["peak_bytes"]
     with pytest.raises(MemoryBudgetError) as e:
-        infer(graph, None, 4, "exact", memory_budget=1000)
+        infer(graph, None, 4, "exact", memory_budget=peak - 1)
     msg = str(e.value)
-    assert f"induced width {width}" in msg and f"{e.value.entries} entries" in msg
-    assert "memory budget of 1e-06 GB" in msg and "'beam'" in msg
-    assert e.value.bytes_needed == 8 * e.value.entries > 1000
+    assert f"induced width {width}" in msg and f"largest table {e.value.entries} entries" in msg
+    assert f"would hold {peak / 1e9:.3g} GB at once" in msg and "'beam'" in msg
+    assert e.value.bytes_needed == peak >= 8 * e.value.entries
+    assert e.value.budget == peak - 1
+    # exactly at its peak it is admitted
+    assert len(infer(graph, None, 4, "exact", memory_budget=peak)) == 4
 
 
 def test_a_graph_no_machine_could_eliminate_is_refused_not_a_memory_error():

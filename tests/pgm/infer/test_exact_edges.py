@@ -94,6 +94,6 @@ def test_disconnected_components_are_combined_and_truncated_to_k():
 
 def test_only_pairs_within_the_rank_bound_are_merged():
     # the lazy merge of two sorted k-lists looks only at (i + 1)(j + 1) <= k
-    pi, pj = importlib.import_module("pgm.infer.exact")._pairs(4, 3, 4)
+    pi, pj = importlib.import_module("pgm.infer.kbest_plan").pairs(4, 3, 4)
     got = sorted(zip(pi.tolist(), pj.tolist()))
     assert got == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 0), (3, 0)]
