@@ -152,9 +152,11 @@ def evaluate(graph: FactorGraph, context: Context | Mapping[str, float] | None) 
     tables are read-only) are laid out once per graph and reused, so a graph of tables
     at a single context costs no copying per call.
     """
+    constant = graph.memo(("constant tables",), lambda: _constant_tables(graph))
+    if context is None and constant.whole is not None:
+        return constant.whole  # no factor takes a context, and none is given
     ctx = check_context(graph, context)
     single = ctx.weights.shape[0] == 1
-    constant = graph.memo(("constant tables",), lambda: _constant_tables(graph))
     if single and constant.whole is not None:
         return constant.whole
     axes_all: list[tuple[int, ...]] = []

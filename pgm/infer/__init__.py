@@ -98,6 +98,8 @@ def make_backend(name: str, **options: Any):
     if name not in BACKENDS:
         raise SpecError(f"unknown backend {name!r}; known backends: {', '.join(sorted(BACKENDS))}")
     cls = BACKENDS[name]
+    if not options:
+        return cls()
     known = [f.name for f in fields(cls)]
     bad = sorted(set(options) - set(known))
     if bad:
@@ -121,7 +123,11 @@ def search(
     evidence: Mapping[str, Value] | None = None,
 ) -> Candidates:
     """Run ``backend`` on already evaluated ``tables`` (skips the factor networks)."""
-    top_k = _check_top_k(top_k)
+    result, search_ms = _search(_check_backend(backend), graph, tables, top_k, evidence)
+    return result.with_stats(search_ms=search_ms)
+
+
+def _check_backend(backend: object) -> Backend:
     # the protocol's members, checked directly (a runtime isinstance on a Protocol costs
     # tens of µs, a sizeable share of a Fig. 5 search)
     if not (
@@ -132,13 +138,25 @@ def search(
             f"backend must be a registry name ({', '.join(sorted(BACKENDS))}) or an object "
             f"with a name and search(graph, tables, top_k), got {backend!r}"
         )
+    return backend
+
+
+def _search(
+    backend: Backend,
+    graph: FactorGraph,
+    tables: LogTables,
+    top_k: int,
+    evidence: Mapping[str, Value] | None,
+) -> tuple[Candidates, float]:
+    """The ranked answer and the search time (ms), stats not yet stamped."""
+    top_k = _check_top_k(top_k)
     t0 = time.perf_counter()
     tables = tables.observe(graph.evidence_indices(evidence))
     indices, stats = backend.search(graph, tables, top_k)
     result = rank(graph, tables, indices, top_k, backend.name, stats)
     if not len(result):
         result = _fallback(backend, graph, tables, top_k, result)
-    return result.with_stats(search_ms=(time.perf_counter() - t0) * 1e3)
+    return result, (time.perf_counter() - t0) * 1e3
 
 
 def _fallback(
@@ -182,5 +200,5 @@ def infer(
     t0 = time.perf_counter()
     tables = evaluate(graph, context)
     tables_ms = (time.perf_counter() - t0) * 1e3
-    result = search(be, graph, tables, top_k, evidence)
-    return result.with_stats(tables_ms=tables_ms)
+    result, search_ms = _search(_check_backend(be), graph, tables, top_k, evidence)
+    return result.with_stats(search_ms=search_ms, tables_ms=tables_ms)

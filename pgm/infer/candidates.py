@@ -86,7 +86,12 @@ def rank(
     observed = tables.observed_set
     for v in observed:
         idx[:, v] = 0
-    if tables.joint_size < 2**62:
+    if idx.shape[0] <= 1:  # nothing to deduplicate or sort (exact's MAP)
+        scores = tables.score(idx)
+        keep = np.isfinite(scores)
+        idx, scores = idx[keep], scores[keep]
+        order = np.arange(idx.shape[0])[:top_k]
+    elif tables.joint_size < 2**62:
         # C-order flat index: unique, and sorted exactly like the index tuples
         flat = np.ravel_multi_index(tuple(idx.T), tables.sizes) if idx.size else np.zeros(0, int)
         flat, first = np.unique(flat, return_index=True)

@@ -75,8 +75,11 @@ class Exact:
             indices = kbest_max_product(tables, plan)
         except MemoryError:
             raise out_of_memory("backend 'exact'", plan, self.memory_budget) from None
+        names = graph.memo(
+            ("order names", observed), lambda: tuple(graph.variables[i].name for i in order)
+        )
         return indices, {
-            "elimination_order": [graph.variables[i].name for i in order],
+            "elimination_order": list(names),
             "induced_width": plan.induced_width,
             "largest_table": plan.largest_table,  # largest array built, entries
             "peak_bytes": plan.peak_bytes,  # most held at once: scores + codes + a block
