@@ -129,19 +129,32 @@ def _sum(bucket: Bucket, views: list[np.ndarray]) -> np.ndarray:
     return ops[-1]
 
 
+_GATHER_FROM = 4096
+"""Clique entries from which the maxima are gathered at their argmax (one pass) rather
+than reduced again (numpy's per-call overhead wins below)."""
+
+
+def _max_last(total: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Maxima over the last axis and their positions (the first of equal maxima)."""
+    where = total.argmax(axis=-1)
+    if total.size < _GATHER_FROM:
+        return total.max(axis=-1), where
+    rows = total.reshape(-1, total.shape[-1])
+    return rows[np.arange(rows.shape[0]), where.reshape(-1)].reshape(where.shape), where
+
+
 def _eliminate_max(bucket: Bucket, views: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Max-product (k = 1): the maxima over the variable and where they are."""
-    jv, dtype = bucket.jv, bucket.dtypes[0]
+    """Max-product (k = 1): the maxima over the variable (the clique's last axis) and
+    where they are."""
+    dtype = bucket.dtypes[0]
     if bucket.blocks is None:
-        total = _sum(bucket, views)
-        return total.max(axis=jv), total.argmax(axis=jv).astype(dtype, copy=False)
+        vals, where = _max_last(_sum(bucket, views))
+        return vals, where.astype(dtype, copy=False)
     vals = np.empty(bucket.out_shape)
     where = np.empty(bucket.out_shape, dtype=dtype)
     for region in _regions(bucket):
-        total = _sum(bucket, _block_views(views, region))
         out = _out_region(bucket, region)
-        vals[out] = total.max(axis=jv)
-        where[out] = total.argmax(axis=jv)
+        vals[out], where[out] = _max_last(_sum(bucket, _block_views(views, region)))
     return vals, where
 
 

@@ -370,12 +370,9 @@ def _combination(v, inputs, msgs, sizes, k) -> Bucket:
     scopes = [frozenset(msgs[m][0]) for m in inputs]
     klens = [msgs[m][1] for m in inputs]
     separator = tuple(sorted(frozenset().union(*scopes) - {v}))
-    if v < 0:
-        clique = separator
-    elif listed_axis:  # the variable last, next to the lists: one row per separator state
-        clique = (*separator, v)
-    else:  # max-product reduces over an inner axis (numpy's fast path)
-        clique = tuple(sorted((*separator, v)))
+    # the variable last (next to the lists): one row per separator state, whose best
+    # entries numpy finds without transposing
+    clique = separator if v < 0 else (*separator, v)
     clique_shape = tuple(sizes[a] for a in clique)
     shapes, perms = [], []
     for m, n in zip(inputs, klens):
