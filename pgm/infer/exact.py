@@ -29,6 +29,7 @@ returned.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -86,13 +87,25 @@ class Exact:
         }
 
 
+def _gather(values: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """``take_along_axis(values, pos, -1)`` for leading dims of ``values`` that broadcast
+    to ``pos``'s, by one flat index (numpy's take_along_axis builds an index grid)."""
+    width = values.shape[-1]
+    lead = values.shape[:-1]
+    rows = np.arange(math.prod(lead)).reshape(lead)
+    if lead != pos.shape[:-1]:
+        rows = np.broadcast_to(rows, pos.shape[:-1])
+    flat = np.ascontiguousarray(values).reshape(-1)
+    return flat[rows[..., None] * width + pos]
+
+
 def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` largest entries along the last axis, sorted (stable: of equal scores the
     earlier position first, as ``enumerate`` ranks them), and their positions."""
     order = np.argsort(np.negative(values), axis=-1, kind="stable")
     pos = np.ascontiguousarray(order[..., :k]) if order.shape[-1] > k else order
     del order
-    return np.take_along_axis(values, pos, axis=-1), pos
+    return _gather(values, pos), pos
 
 
 def _regions(bucket: Bucket):
@@ -177,7 +190,7 @@ def _combine(bucket: Bucket, views: list[np.ndarray]) -> tuple[np.ndarray, dict]
         merged: dict[int, np.ndarray | None] = {}
         for side, pick in ((sa, pi[pos]), (sb, pj[pos])):
             for i, s in side.items():
-                merged[i] = pick if s is None else np.take_along_axis(s, pick, axis=-1)
+                merged[i] = pick if s is None else _gather(s, pick)
         ops.append(vals)
         slots.append(merged)
     return ops[-1], slots[-1]
@@ -209,7 +222,7 @@ def _kbest_block(bucket: Bucket, views: list[np.ndarray], out_vals, out_codes, w
         if s is None:
             digits.append(slot)
         else:  # every input spans the variable: (rows..., states, kc), flattened as flat
-            digits.append(np.take_along_axis(s.reshape(*s.shape[:-2], -1), pos, axis=-1))
+            digits.append(_gather(s.reshape(*s.shape[:-2], -1), pos))
     out_vals[where] = vals
     _pack(bucket, digits, out_codes, where)
 

@@ -87,8 +87,7 @@ class Bucket:
     | inputs    | message ids combined (leaves = factor tables, then bucket outputs)  |
     | shapes    | each input's scores reshaped over the clique (+ list axis if k > 1) |
     | perms     | each input's axes transposed into the clique's order first (or None)|
-    | clique    | the bucket's variables: sorted (k = 1), or the separator then var   |
-    |           | (k > 1); ``jv`` = var's position                                    |
+    | clique    | the bucket's variables: the separator (sorted), then var (``jv``)   |
     | merges    | combinations in order; the last spans the clique                    |
     | listed    | input positions whose lists are longer than 1 (their slots are kept)|
     | kc, kout  | list length before / after the max-out                              |
