@@ -8,8 +8,9 @@ initialisation unless trained weights ship in training/data/models/fig5.*.
 
 Then, on the shipped networks (asia, alarm) and, when pgmpy is installed, on munin
 (1,041 variables, pgmpy's example model): the time to build the graph and compute its
-min-fill order (one core, process time), the induced width, and exact's largest table
-for top-1 and top-5 (``stats["largest_table"]``; the k-best goal is top-5 ≤ 5 × top-1).
+min-fill order (one core, process time), the induced width, exact's planned peak
+(``stats["peak_bytes"]``) and largest array, and the tracemalloc peak of a top-1 and a
+top-5 search (the k-best goal is top-5 ≤ 5 × top-1).
 Run: .venv/bin/python benchmarks/bench_pgm.py
 """
 
@@ -185,7 +186,7 @@ def _munin_graph() -> pgm.FactorGraph | None:
 
 def networks() -> None:
     from pgm.formats import load_network
-    from pgm.infer.budget import elimination_cost
+    from pgm.infer.kbest_plan import plan_kbest
 
     print("networks: build + min-fill order (process time, one core), exact's peaks")
     graphs = [(name, lambda name=name: load_network(name)) for name in ("asia", "alarm")]
@@ -201,26 +202,25 @@ def networks() -> None:
         order = again.elimination_order()
         order_s = time.process_time() - t0
         tables = pgm.evaluate(again, None)
-        cost1 = elimination_cost(tables, order, 1)
-        cost5 = elimination_cost(tables, order, 5)
+        plan1, plan5 = (plan_kbest(tables.sizes, tables.axes, order, k) for k in (1, 5))
         line = (
             f"  {name:<6} {len(graph.variables):5d} variables  build+order {order_s:7.3f} s"
-            f"  width {cost1.induced_width:3d}  planned largest top-1 {cost1.largest_table:>10d}"
-            f"  top-5 {cost5.largest_table:>10d}"
+            f"  width {plan1.induced_width:3d}  planned peak top-1 {plan1.peak_bytes / 1e6:.2f} MB"
+            f"  top-5 {plan5.peak_bytes / 1e6:.2f} MB"
         )
-        if cost5.bytes_needed <= 2e8:  # run it when it is small enough for this machine
+        if plan5.peak_bytes <= 2e8:  # run it when it is small enough for this machine
             exact = pgm.make_backend("exact")
-            pgm.search(exact, again, tables, 1)  # warm (orders and costs cached)
+            pgm.search(exact, again, tables, 1)  # warm (orders and plans cached)
+            pgm.search(exact, again, tables, 5)
             runs = [
                 peak_memory_mb(lambda k=k, b=exact, g=again, t=tables: pgm.search(b, g, t, k))
                 for k in (1, 5)
             ]
             (one, mb1, _), (five, mb5, _) = runs
-            ratio = five.stats["largest_table"] / one.stats["largest_table"]
             line += (
-                f"  measured top-1 {one.stats['largest_table']}, top-5"
-                f" {five.stats['largest_table']} ({ratio:.2f}x; goal <= 5x);"
-                f" tracemalloc peak {mb1:.2f} MB -> {mb5:.2f} MB"
+                f"  largest array top-1 {one.stats['largest_table']}, top-5"
+                f" {five.stats['largest_table']};"
+                f" tracemalloc peak {mb1:.2f} MB -> {mb5:.2f} MB ({mb5 / mb1:.2f}x; goal <= 5x)"
             )
             if name == "munin":
                 record_goal(

@@ -101,10 +101,28 @@ def _gather(values: np.ndarray, pos: np.ndarray) -> np.ndarray:
 
 def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` largest entries along the last axis, sorted (stable: of equal scores the
-    earlier position first, as ``enumerate`` ranks them), and their positions."""
-    order = np.argsort(np.negative(values), axis=-1, kind="stable")
-    pos = np.ascontiguousarray(order[..., :k]) if order.shape[-1] > k else order
-    del order
+    earlier position first, as ``enumerate`` ranks them), and their positions.
+
+    Rows much wider than ``k`` are searched by ``k`` rounds of argmax (each taking the
+    first maximum, then striking it out) instead of a full sort: several times faster on
+    wide rows. Among ``-inf`` entries (impossible ones) the rounds may repeat a position;
+    such entries are never traced back, so this is harmless.
+    """
+    width = values.shape[-1]
+    if width < 4 * k:
+        order = np.argsort(np.negative(values), axis=-1, kind="stable")
+        pos = np.ascontiguousarray(order[..., :k]) if width > k else order
+        del order
+        return _gather(values, pos), pos
+    work = np.array(values, dtype=np.float64, order="C").reshape(-1, width)
+    flat = work.reshape(-1)
+    start = np.arange(work.shape[0]) * width
+    pos = np.empty((work.shape[0], k), dtype=np.intp)
+    for j in range(k):
+        pos[:, j] = work.argmax(axis=-1)
+        flat[start + pos[:, j]] = -np.inf
+    del work, flat
+    pos = pos.reshape(*values.shape[:-1], k)
     return _gather(values, pos), pos
 
 
