@@ -70,6 +70,8 @@ class Observation:
     cpg_state     (6, 2) oscillator state, None before the CPG runs   m
     params        parameters executing now, None at t = 0             --
     formulation   formulation of the running CPG                      --
+    cpg_config    the env's :class:`cpg.CPGConfig` (convergence       --
+                  horizon, coupling); None = the defaults
     ============  ==================================================  =========
     """
 
@@ -80,6 +82,7 @@ class Observation:
     cpg_state: np.ndarray | None
     params: Any | None
     formulation: str
+    cpg_config: Any = None
 
 
 @dataclass(frozen=True)

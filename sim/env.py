@@ -371,8 +371,9 @@ class PathFollowingEnv(gymnasium.Env):
         state = cpg.state if ep.started else None
         params = cpg.params if ep.started else None
         return Observation(
-            ctx["t"], ctx["pose"], ctx["E"], ctx["B"], state, params, cpg.formulation
-        )
+            ctx["t"], ctx["pose"], ctx["E"], ctx["B"], state, params, cpg.formulation,
+            self.world.cpg_config,
+        )  # fmt: skip
 
     def _context_info(self) -> dict:
         ctx = self._ep.context

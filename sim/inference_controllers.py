@@ -110,6 +110,8 @@ class InferenceController:
     time_weight      w_t of s(P) (1/s)                                      0.1
     context_range    name -> (lo, hi) clipping of E and |B|                 see above
     curvature_gain   gain of the curvature feedback (0 = off)               0.5
+    cpg_config       :class:`cpg.CPGConfig` of the filter's T_P and         the env's
+                     horizon (None = the observation's, i.e. the env's)
     ===============  =====================================================  ==========
     """
 
@@ -129,7 +131,6 @@ class InferenceController:
         cpg_config: Any = None,
         curvature_gain: float = 0.5,
     ) -> None:
-        from cpg import CPGConfig
         from pgm.infer import make_backend
 
         self.name = name
@@ -143,7 +144,9 @@ class InferenceController:
         self.prob_weight = float(prob_weight)
         self.time_weight = float(time_weight)
         self.context_range = {**_DEFAULT_RANGE, **dict(context_range or {})}
-        self.cpg_config = cpg_config if cpg_config is not None else CPGConfig()
+        # None: the env's CPG settings (the observation's), so the filter's horizon and
+        # T_P are those of the CPG the episode runs
+        self.cpg_config = cpg_config
         self.feedback = CurvatureFeedback(CurvatureFeedbackConfig(gain=curvature_gain))
         missing = set(self.graph.contexts) - {"E", "B"}
         if missing:
@@ -175,7 +178,7 @@ class InferenceController:
         self.feedback = CurvatureFeedback(self.feedback.config)
 
     def act(self, observation: Observation) -> Plan:
-        from cpg import candidate_scores, convergence_times
+        from cpg import CPGConfig, candidate_scores, convergence_times
 
         b_query = observation.B
         if math.isfinite(observation.B):
@@ -184,15 +187,14 @@ class InferenceController:
         params, probs = self._candidates(observation)
         if not self.use_filter:
             return Plan(params[0], formulation=self.formulation, info={"B_query": b_query})
+        cpg_config = self.cpg_config or observation.cpg_config or CPGConfig()
         if observation.cpg_state is None:
             t_p = np.zeros(len(params))
         else:
-            t_p = convergence_times(
-                observation.cpg_state, params, self.formulation, self.cpg_config
-            )
+            t_p = convergence_times(observation.cpg_state, params, self.formulation, cpg_config)
         scores = candidate_scores(
             probs, t_p, prob_weight=self.prob_weight, time_weight=self.time_weight,
-            horizon_s=self.cpg_config.horizon_s,
+            horizon_s=cpg_config.horizon_s,
         )  # fmt: skip
         survivors = int(np.isfinite(scores).sum())
         info = {

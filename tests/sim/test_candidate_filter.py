@@ -225,3 +225,35 @@ def test_nothing_converges_and_nothing_runs_yet_gives_the_most_probable(graph):
     plan = _act(_controller(graph, horizon_s=0.5), _observation(STATES["on_cycle"], params=None))
     assert plan.params == params[0]
     assert plan.T_P is None and plan.info["kept"] is False and plan.info["survivors"] == 0
+
+
+def test_without_its_own_cpg_config_the_filter_uses_the_envs(graph):
+    # the same case as test_the_executed_candidate... with the 0.5 s horizon given by the
+    # observation (the env's CPGConfig) instead of the controller's option
+    state = STATES["near_origin"]
+    params, _, scores = _expected(graph, state, "proposed", 0.5)
+    controller = _controller(graph, horizon_s=0.5)
+    controller.cpg_config = None  # as built without the option
+    observation = Observation(
+        1.0, (0.0, 0.0, 0.0), E_M, B_PER_M, state, RUNNING, "proposed", CPGConfig(horizon_s=0.5)
+    )
+    plan = _act(controller, observation)
+    assert plan.info["survivors"] == int(np.isfinite(scores).sum()) < TOP_K
+    assert plan.params == params[int(np.argmax(scores))]
+
+
+def test_an_episodes_cpg_config_reaches_the_controllers_filter():
+    # EpisodeConfig.cpg_config (the env's CPG) sets the horizon the filter drops against
+    horizon_s = 0.7
+    config = EpisodeConfig(
+        path=builtin_path(1),
+        controller="proposed",
+        controller_options={"graph_file": str(pretrained_path("fig5"))},
+        cpg_config=CPGConfig(horizon_s=horizon_s),
+        time_limit_s=4.0,
+        replan_period_s=0.5,
+        seed=0,
+    )
+    replans = run_episode(config).replans
+    scored = [t for r in replans[1:] for t in r["candidate_T_P"] if t is not None]
+    assert scored and max(scored) <= horizon_s + 1e-9
