@@ -8,8 +8,6 @@ the whole group, as a terminal's Ctrl-C does; the other commands run in this pro
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import shlex
@@ -36,27 +34,12 @@ def _command(config: Path, path_file: Path, out: Path, *extra: str) -> list[str]
             "--path-file", str(path_file), "--out", str(out), *extra]  # fmt: skip
 
 
-def _gaitgraph(*args: str) -> tuple[int, str, str]:
-    """Run the console script's ``main`` here: (exit code, stdout, stderr)."""
-    from gaitgraph.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main(list(args))
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 1
-        else:
-            code = 0
-    return code, out.getvalue(), err.getvalue()
-
-
-def _evaluate(config, path_file, out, *extra) -> tuple[int, str, str]:
-    return _gaitgraph(*_command(config, path_file, out, *extra)[3:])
+def _evaluate(cli_main, config, path_file, out, *extra) -> tuple[int, str, str]:
+    return cli_main(*_command(config, path_file, out, *extra)[3:])
 
 
 @pytest.fixture(scope="module")
-def protocol(tmp_path_factory):
+def protocol(tmp_path_factory, cli_main):
     """The tiny protocol's config, path and an uninterrupted serial run of it."""
     root = tmp_path_factory.mktemp("resume")
     config = root / "tiny.toml"
@@ -67,7 +50,7 @@ def protocol(tmp_path_factory):
     path_file = root / "short.csv"
     path_file.write_text("x,y\n0,0\n0.5,0.02\n1.0,0.08\n1.5,0.18\n")
     reference = root / "reference"
-    code, _, err = _evaluate(config, path_file, reference)
+    code, _, err = _evaluate(cli_main, config, path_file, reference)
     assert code == 0, err
     return config, path_file, reference
 
@@ -125,7 +108,7 @@ def _group_is_gone(pgid: int, timeout_s: float = EXIT_GUARD_S) -> bool:
     ids=["serial-sigterm", "process-sigint"],
 )  # fmt: skip
 def test_an_interrupted_evaluation_keeps_its_episodes_and_resumes(
-    protocol, tmp_path, executor, signum, code
+    cli_main, protocol, tmp_path, executor, signum, code
 ):
     config, path_file, reference = protocol
     out = tmp_path / "run"
@@ -147,12 +130,12 @@ def test_an_interrupted_evaluation_keeps_its_episodes_and_resumes(
     # the printed command as printed; the process run resumes serially (a later
     # --executor wins), which also shows the results do not depend on the executor
     extra = ["--executor", "serial"] if executor != "serial" else []
-    code, _, err = _gaitgraph(*args[1:], *extra)
+    code, _, err = cli_main(*args[1:], *extra)
     assert code == 0, err
     _assert_same_as_reference(out, reference)
 
 
-def test_a_torn_last_line_is_dropped_on_resume_and_by_report(protocol, tmp_path):
+def test_a_torn_last_line_is_dropped_on_resume_and_by_report(cli_main, protocol, tmp_path):
     config, path_file, reference = protocol
     out = tmp_path / "torn"
     shutil.copytree(reference, out)
@@ -161,23 +144,23 @@ def test_a_torn_last_line_is_dropped_on_resume_and_by_report(protocol, tmp_path)
     (out / "episodes.jsonl").write_text(torn)
     for name in ("table1.md", "table1.csv", "cells.json"):
         (out / name).unlink()
-    code, stdout, err = _gaitgraph("report", str(out), "--json")
+    code, stdout, err = cli_main("report", str(out), "--json")
     assert code == 0, err
     assert "torn" in err
     assert sum(c["episodes"] for c in json.loads(stdout)["cells"]) == 5
     assert (out / "table1.md").is_file() and (out / "paths_nonflat.png").is_file()
-    code, _, err = _evaluate(config, path_file, out, "--resume")
+    code, _, err = _evaluate(cli_main, config, path_file, out, "--resume")
     assert code == 0, err
     _assert_same_as_reference(out, reference)
 
 
-def test_report_rebuilds_the_tables_of_a_finished_run(protocol, tmp_path):
+def test_report_rebuilds_the_tables_of_a_finished_run(cli_main, protocol, tmp_path):
     _, _, reference = protocol
     out = tmp_path / "copy"
     shutil.copytree(reference, out)
     for name in ("table1.md", "table1.csv", "cells.json", "paths_flat.png"):
         (out / name).unlink()
-    code, _, err = _gaitgraph("report", str(out))
+    code, _, err = cli_main("report", str(out))
     assert code == 0, err
     for name in ("table1.md", "table1.csv"):
         assert (out / name).read_text() == (reference / name).read_text()
@@ -190,12 +173,14 @@ def test_report_rebuilds_the_tables_of_a_finished_run(protocol, tmp_path):
      (["--backend", "exact"], "controller.proposed.backend")],
     ids=["controller-option", "backend"],
 )  # fmt: skip
-def test_resume_refuses_a_folder_written_with_other_settings(protocol, tmp_path, extra, setting):
+def test_resume_refuses_a_folder_written_with_other_settings(
+    cli_main, protocol, tmp_path, extra, setting
+):
     config, path_file, reference = protocol
     out = tmp_path / "other"
     shutil.copytree(reference, out)
     before = (out / "episodes.jsonl").read_bytes()
-    code, _, err = _evaluate(config, path_file, out, "--resume", *extra)
+    code, _, err = _evaluate(cli_main, config, path_file, out, "--resume", *extra)
     assert code == 2
     assert setting in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
@@ -203,26 +188,26 @@ def test_resume_refuses_a_folder_written_with_other_settings(protocol, tmp_path,
 
 
 def test_resume_refuses_another_time_limit_and_a_fresh_run_refuses_a_used_folder(
-    protocol, tmp_path
+    cli_main, protocol, tmp_path
 ):
     config, path_file, reference = protocol
     out = tmp_path / "used"
     shutil.copytree(reference, out)
     longer = tmp_path / "longer.toml"
     longer.write_text(config.read_text().replace("time_limit_s = 4.0", "time_limit_s = 5.0"))
-    code, _, err = _evaluate(longer, path_file, out, "--resume")
+    code, _, err = _evaluate(cli_main, longer, path_file, out, "--resume")
     assert code == 2 and "episode.time_limit_s" in err
-    code, _, err = _evaluate(config, path_file, out)
+    code, _, err = _evaluate(cli_main, config, path_file, out)
     assert code == 2 and "--resume" in err
     # a resume of a complete run runs nothing and rewrites the same tables
     (out / "table1.md").unlink()
-    code, _, err = _evaluate(config, path_file, out, "--resume")
+    code, _, err = _evaluate(cli_main, config, path_file, out, "--resume")
     assert code == 0, err
     _assert_same_as_reference(out, reference)
 
 
 @pytest.mark.slow
-def test_ray_evaluation_interrupted_and_resumed(protocol, tmp_path):
+def test_ray_evaluation_interrupted_and_resumed(cli_main, protocol, tmp_path):
     """Ray starts a local cluster (about 15 s on the 2-core machine), hence slow."""
     pytest.importorskip("ray")
     config, path_file, reference = protocol
@@ -231,6 +216,6 @@ def test_ray_evaluation_interrupted_and_resumed(protocol, tmp_path):
     process, stderr, exit_s = _interrupt(command, out, signal.SIGINT, after=2)
     assert process.returncode == 130, stderr
     assert exit_s < EXIT_GUARD_S
-    code, _, err = _evaluate(config, path_file, out, "--resume", "--executor", "serial")
+    code, _, err = _evaluate(cli_main, config, path_file, out, "--resume", "--executor", "serial")
     assert code == 0, err
     _assert_same_as_reference(out, reference)

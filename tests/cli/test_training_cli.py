@@ -39,34 +39,18 @@ _GA_TINY = ("train", "ga", "--cpg", "proposed", "--population", "4", "--generati
             "--executor", "serial", "--no-progress")  # fmt: skip
 
 
-def _gaitgraph_here(*args: str) -> tuple[int, str, str]:
-    """The console script's ``main`` in this process (no seconds of importing torch)."""
-    import contextlib
-    import io
-
-    from gaitgraph.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main(list(args))
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 1
-        else:
-            code = 0
-    return code, out.getvalue(), err.getvalue()
-
-
 @pytest.fixture(scope="module")
-def ga_reference(tmp_path_factory):
+def ga_reference(tmp_path_factory, cli_main):
     """The mapping of an uninterrupted tiny GA (2 combinations x 4 x 2 generations)."""
     reference = tmp_path_factory.mktemp("ga") / "mapping.csv"
-    code, _, err = _gaitgraph_here(*_GA_TINY, "--out", str(reference))
+    code, _, err = cli_main(*_GA_TINY, "--out", str(reference))
     assert code == 0, err
     return reference
 
 
-def test_ga_interrupted_by_sigint_resumes_to_the_uninterrupted_mapping(ga_reference, tmp_path):
+def test_ga_interrupted_by_sigint_resumes_to_the_uninterrupted_mapping(
+    cli_main, ga_reference, tmp_path
+):
     import json
     import os
     import shlex
@@ -95,7 +79,7 @@ def test_ga_interrupted_by_sigint_resumes_to_the_uninterrupted_mapping(ga_refere
     (line,) = [x for x in stderr.splitlines() if x.startswith("gaitgraph:")]
     assert "generations 0..0 done" in line
     args = shlex.split(line.split("resume with: ", 1)[1])
-    code, _, err = _gaitgraph_here(*args[1:])
+    code, _, err = cli_main(*args[1:])
     assert code == 0, err
     assert out.read_text() == reference.read_text()
     saved = json.loads(checkpoint.read_text())
@@ -104,7 +88,7 @@ def test_ga_interrupted_by_sigint_resumes_to_the_uninterrupted_mapping(ga_refere
     )
 
 
-def test_ga_refuses_to_overwrite_a_checkpoint_or_resume_with_other_settings(tmp_path):
+def test_ga_refuses_to_overwrite_a_checkpoint_or_resume_with_other_settings(cli_main, tmp_path):
     import json
 
     from cpg import DEFAULT_DOMAINS
@@ -119,9 +103,9 @@ def test_ga_refuses_to_overwrite_a_checkpoint_or_resume_with_other_settings(tmp_
     checkpoint.write_text(
         json.dumps({"version": 1, "config": made_with.to_json(), "generation": 0, "archive": {}})
     )
-    code, _, err = _gaitgraph_here(*_GA_TINY, "--out", str(out))
+    code, _, err = cli_main(*_GA_TINY, "--out", str(out))
     assert code == 2 and "--resume" in err and "Traceback" not in err
-    code, _, err = _gaitgraph_here(*_GA_TINY, "--out", str(out), "--resume")
+    code, _, err = cli_main(*_GA_TINY, "--out", str(out), "--resume")
     assert code == 2 and "population" in err
     assert len(err.strip().splitlines()) == 1
 
