@@ -24,6 +24,10 @@ progress          (1,)     pure pursuit's arc-length progress / path length, 0..
 cpg_state         (12,)    oscillators (x / a_leg, y / b) leg-major (x1, y1, ..., x6, y6),
                            dimensionless (unit circle for d = 2 on the limit cycle)
 params            (10,)    indices of the running parameters, nearest value per domain
+elevation_patch   (n, n)   only with ``elevation_patch_cells = n`` > 0: the perceived terrain
+                           height, m, at an n x n robot-centric grid aligned with the
+                           heading (row i forward, column j left, spacing
+                           ``elevation_patch_cell_m``); -1 where the perception has not seen
 ================  =======  ===============================================================
 
 The ``Controller`` protocol's richer :class:`sim.controllers.Observation` (pose, raw CPG
@@ -47,7 +51,15 @@ from sim.robot import RobotGeometry
 from sim.terrain import TerrainConfig
 from sim.world import World, derived_seed, tipped
 
-__all__ = ["ENV_ID", "EnvConfig", "PathFollowingEnv", "RewardWeights", "register"]
+__all__ = [
+    "ENV_ID",
+    "UNSEEN_HEIGHT_M",
+    "EnvConfig",
+    "PathFollowingEnv",
+    "RewardWeights",
+    "elevation_patch",
+    "register",
+]
 
 ENV_ID = "gaitgraph/PathFollowing-v0"
 PERCEPTIONS = ("ground_truth", "depth_camera")
@@ -124,6 +136,8 @@ class EnvConfig:
     geometry: RobotGeometry = RobotGeometry()
     cpg_config: Any = None
     reward: RewardWeights = field(default_factory=RewardWeights)
+    elevation_patch_cells: int = 0
+    elevation_patch_cell_m: float = 0.1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", resolve_path(self.path))
@@ -145,6 +159,10 @@ class EnvConfig:
             raise ValueError("start_position_std_m/start_yaw_std_rad: expected >= 0")
         if not self.stuck_distance_m >= 0:
             raise ValueError("stuck_distance_m: expected >= 0")
+        n = self.elevation_patch_cells
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 64:
+            raise ValueError(f"elevation_patch_cells: expected an integer in [0, 64], got {n!r}")
+        _check_positive("elevation_patch_cell_m", self.elevation_patch_cell_m)
 
     @property
     def label(self) -> str:
@@ -159,13 +177,40 @@ def _domains():
     return [np.asarray(DEFAULT_DOMAINS[name], dtype=float) for name in PARAM_NAMES]
 
 
-def _observation_space(n_values: list[int]) -> spaces.Dict:
+#: the elevation patch's value for a cell the perception has not seen, m
+UNSEEN_HEIGHT_M = -1.0
+_PATCH_MAX_M = 2.0  # heights above are clipped (a wall)
+
+
+def _observation_space(n_values: list[int], patch_cells: int = 0) -> spaces.Dict:
     boxes = {k: spaces.Box(-b, b, (1,), np.float32) for k, b in _BOUNDS.items()}
     boxes["E"] = spaces.Box(0.0, _BOUNDS["E"], (1,), np.float32)
     boxes["progress"] = spaces.Box(0.0, 1.0, (1,), np.float32)
     boxes["cpg_state"] = spaces.Box(-10.0, 10.0, (12,), np.float32)
     boxes["params"] = spaces.MultiDiscrete(n_values)
+    if patch_cells:
+        shape = (patch_cells, patch_cells)
+        boxes["elevation_patch"] = spaces.Box(UNSEEN_HEIGHT_M, _PATCH_MAX_M, shape, np.float32)
     return spaces.Dict(boxes)
+
+
+def _patch_offsets(cells: int, cell_m: float) -> np.ndarray:
+    """(n, n, 2) body-frame (forward, left) centres of the patch's cells, m."""
+    axis = (np.arange(cells) - (cells - 1) / 2) * cell_m
+    return np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1)
+
+
+def elevation_patch(perception, pose, offsets: np.ndarray) -> np.ndarray:
+    """(n, n) float32 heights, m, the perception holds at the body-frame ``offsets``
+    (n, n, 2) around ``pose`` (x, y, yaw); :data:`UNSEEN_HEIGHT_M` where unseen."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    world = np.empty_like(offsets)
+    world[..., 0] = x + c * offsets[..., 0] - s * offsets[..., 1]
+    world[..., 1] = y + s * offsets[..., 0] + c * offsets[..., 1]
+    heights = perception.heights_at_points(world.reshape(-1, 2)).reshape(offsets.shape[:2])
+    heights = np.where(np.isfinite(heights), np.clip(heights, 0.0, _PATCH_MAX_M), UNSEEN_HEIGHT_M)
+    return heights.astype(np.float32)
 
 
 class _Episode:
@@ -220,7 +265,10 @@ class PathFollowingEnv(gymnasium.Env):
         self._domains = _domains()
         n_values = [len(d) for d in self._domains]
         self.action_space = spaces.MultiDiscrete(n_values)
-        self.observation_space = _observation_space(n_values)
+        self.observation_space = _observation_space(n_values, config.elevation_patch_cells)
+        self._patch_offsets = _patch_offsets(
+            config.elevation_patch_cells, config.elevation_patch_cell_m
+        )
         self.faults: list = []
         self.tick_hooks: list = []  # f(client, robot_id, t) at every record tick
         self.world = World(
@@ -306,6 +354,11 @@ class PathFollowingEnv(gymnasium.Env):
         else:
             self.perception = perception.GroundTruthPerception(terrain.obstacles)
         _call_if_present(self.perception, "reset", seed)
+        if cfg.elevation_patch_cells and not hasattr(self.perception, "heights_at_points"):
+            raise ValueError(
+                "elevation_patch_cells: the perception has no heights_at_points(xy) to read "
+                f"a patch from ({type(self.perception).__name__})"
+            )
         period = getattr(self.perception, "frame_period_s", None)
         self._frame_every = None if period is None else max(1, int(round(period / self.world.dt)))
 
@@ -361,6 +414,10 @@ class PathFollowingEnv(gymnasium.Env):
         state = np.nan_to_num(cpg.state / scale, nan=0.0)
         obs["cpg_state"] = np.clip(state, -10.0, 10.0).astype(np.float32).reshape(12)
         obs["params"] = self._param_indices(p)
+        if self.config.elevation_patch_cells:
+            obs["elevation_patch"] = elevation_patch(
+                self.perception, ctx["pose"], self._patch_offsets
+            )
         return obs
 
     def controller_observation(self):

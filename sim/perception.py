@@ -442,6 +442,11 @@ class DepthCameraPerception:
         heights = self.map.patch(first, mask.shape)
         return HeightMap(heights, centres, mask, self.region, _check_pose(pose))
 
+    def heights_at_points(self, xy: np.ndarray) -> np.ndarray:
+        """Heights (K,) m the map holds at world points (K, 2) (their cells); NaN where
+        unseen or outside the window."""
+        return self.map.height_at(np.asarray(xy, dtype=float).reshape(-1, 2))
+
     def estimate(self, client, robot_id: int, pose: tuple[float, float, float]) -> float:
         """E (m) from the map, after a new frame unless one was just taken at ``pose``."""
         pose = _check_pose(pose)
