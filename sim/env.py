@@ -24,9 +24,9 @@ progress          (1,)     pure pursuit's arc-length progress / path length, 0..
 cpg_state         (12,)    oscillators (x / a_leg, y / b) leg-major (x1, y1, ..., x6, y6),
                            dimensionless (unit circle for d = 2 on the limit cycle)
 params            (10,)    indices of the running parameters, nearest value per domain
-elevation_patch   (n, n)   only with ``elevation_patch_cells = n`` > 0: the perceived terrain
+elevation_patch   (n*n,)   only with ``elevation_patch_cells = n`` > 0: the perceived terrain
                            height, m, at an n x n robot-centric grid aligned with the
-                           heading (row i forward, column j left, spacing
+                           heading, row-major (row i forward, column j left, spacing
                            ``elevation_patch_cell_m``); -1 where the perception has not seen
 ================  =======  ===============================================================
 
@@ -189,7 +189,7 @@ def _observation_space(n_values: list[int], patch_cells: int = 0) -> spaces.Dict
     boxes["cpg_state"] = spaces.Box(-10.0, 10.0, (12,), np.float32)
     boxes["params"] = spaces.MultiDiscrete(n_values)
     if patch_cells:
-        shape = (patch_cells, patch_cells)
+        shape = (patch_cells * patch_cells,)  # flat, as stable-baselines3's policies expect
         boxes["elevation_patch"] = spaces.Box(UNSEEN_HEIGHT_M, _PATCH_MAX_M, shape, np.float32)
     return spaces.Dict(boxes)
 
@@ -417,7 +417,7 @@ class PathFollowingEnv(gymnasium.Env):
         if self.config.elevation_patch_cells:
             obs["elevation_patch"] = elevation_patch(
                 self.perception, ctx["pose"], self._patch_offsets
-            )
+            ).reshape(-1)
         return obs
 
     def controller_observation(self):

@@ -38,7 +38,7 @@ def test_the_ground_truth_patch_is_in_the_space_and_shows_the_boxes():
         obs, _ = env.reset(seed=0)
         assert env.observation_space.contains(obs)
         patch = obs["elevation_patch"]
-        assert patch.shape == (16, 16) and patch.min() >= 0.0  # the ground truth sees all
+        assert patch.shape == (256,) and patch.min() >= 0.0  # the ground truth sees all
         obs, *_ = env.step(_TRIPOD)
         assert env.observation_space.contains(obs)
         assert obs["elevation_patch"].max() > 0.0  # boxes lie within 0.8 m of path 1
@@ -52,7 +52,7 @@ def test_the_camera_patch_marks_what_it_has_not_seen():
     )
     try:
         obs, _ = env.reset(seed=0)
-        patch = obs["elevation_patch"]
+        patch = obs["elevation_patch"].reshape(12, 12)
         # the camera looks forward: ahead seen (flat ground, 0 m), far behind never
         assert np.all(np.abs(patch[-1, 4:8]) < 1e-3)
         assert np.all(patch[0, :] == UNSEEN_HEIGHT_M)
@@ -101,5 +101,17 @@ def test_a_perception_without_heights_is_refused_for_a_patch():
     try:
         with pytest.raises(ValueError, match="elevation_patch_cells: .*heights_at_points"):
             env.reset(seed=0)
+    finally:
+        env.close()
+
+
+def test_the_env_checkers_pass_with_a_patch():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = PathFollowingEnv(path=_LINE, time_limit_s=2.0, elevation_patch_cells=8)
+    try:
+        check_env(env, skip_render_check=True)
+        sb3_check_env(env, warn=True)
     finally:
         env.close()
