@@ -105,8 +105,9 @@ def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
 
     Rows much wider than ``k`` are searched by ``k`` rounds of argmax (each taking the
     first maximum, then striking it out) instead of a full sort: several times faster on
-    wide rows. Among ``-inf`` entries (impossible ones) the rounds may repeat a position;
-    such entries are never traced back, so this is harmless.
+    wide rows. Once a row's finite entries are used up, further rounds may repeat a
+    position; their scores are taken from the struck-out copy, so they are ``-inf``
+    (impossible entries, never traced back).
     """
     width = values.shape[-1]
     if width < 4 * k:
@@ -118,12 +119,15 @@ def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     flat = work.reshape(-1)
     start = np.arange(work.shape[0]) * width
     pos = np.empty((work.shape[0], k), dtype=np.intp)
+    best = np.empty((work.shape[0], k))
     for j in range(k):
-        pos[:, j] = work.argmax(axis=-1)
-        flat[start + pos[:, j]] = -np.inf
+        at = start + work.argmax(axis=-1)
+        best[:, j] = flat[at]
+        flat[at] = -np.inf
+        pos[:, j] = at - start
     del work, flat
-    pos = pos.reshape(*values.shape[:-1], k)
-    return _gather(values, pos), pos
+    lead = values.shape[:-1]
+    return best.reshape(*lead, k), pos.reshape(*lead, k)
 
 
 def _regions(bucket: Bucket):

@@ -75,3 +75,20 @@ def test_kbest_merges_split_off_as_products_equal_enumerate(k):
     products = [b for b in plan.buckets if b.var < 0]
     assert products and all(len(b.listed) <= 2 for b in products)  # two slots a code
     _same(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
+
+
+@pytest.mark.parametrize("k", [3, 5, 16])
+def test_wide_lists_that_run_out_of_possible_entries_equal_enumerate(k):
+    # 20-state variables and tables mostly hard zeros: the max-out rows (20 × k entries)
+    # are searched by rounds of argmax, and many hold fewer than k possible entries
+    rng = np.random.default_rng(7)
+    variables = [Variable(f"v{i}", list(range(20))) for i in range(4)]
+    factors = []
+    for i in range(3):
+        table = rng.normal(size=(20, 20))
+        table[rng.random(size=table.shape) < 0.9] = -np.inf
+        factors.append(TabularFactor(f"p{i}", [f"v{i}", f"v{i + 1}"], table))
+    graph = FactorGraph(variables, factors)
+    got, want = infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate")
+    _same(got, want)
+    assert len(got) == k and np.all(np.isfinite(got.log_potentials))
