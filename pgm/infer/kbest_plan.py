@@ -14,8 +14,15 @@ the elimination holds:
 - the temporaries of the bucket being computed, bounded per block: a bucket is
   computed in blocks of rows of its separator, each block's widest temporary (pair
   sums of two k-lists, or the clique's scores) holding at most :data:`BLOCK_ENTRIES`
-  entries (more only when a single separator row is wider). The bucket's whole
-  product is never built.
+  entries, and for k-lists at most k/3 × the clique's (but never fewer than
+  :data:`MIN_BLOCK_ENTRIES`; more only when a single separator row is wider). The
+  bucket's whole product is never built;
+- the trace-back's arrays and the call's own objects (constants per result and
+  variable, and per call).
+
+A merge of two k-lists over a strict part of a clique that fits one block is planned as
+a product of its own (a bucket with ``var = -1``) with its own two-slot codes, so that
+slots are never carried through chains of merges nor over the clique's blocks.
 
 The plan depends on the graph's structure, the observed set and ``k`` only; the backend
 caches it per evidence pattern.
