@@ -87,6 +87,12 @@ class Exact:
         }
 
 
+_GATHER_FROM = 4096
+"""Entries from which the maxima of max-product are gathered at their argmax (one pass)
+rather than reduced again, and from which wide top-k rows are searched by argmax
+rounds rather than sorted (below, numpy's per-call overhead wins)."""
+
+
 def _gather(values: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """``take_along_axis(values, pos, -1)`` for leading dims of ``values`` that broadcast
     to ``pos``'s, by one flat index (numpy's take_along_axis builds an index grid)."""
@@ -110,7 +116,7 @@ def _top(values: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     (impossible entries, never traced back).
     """
     width = values.shape[-1]
-    if width < 4 * k:
+    if width < 4 * k or values.size < _GATHER_FROM:  # small: one sort costs fewer calls
         order = np.argsort(np.negative(values), axis=-1, kind="stable")
         pos = np.ascontiguousarray(order[..., :k]) if width > k else order
         del order
@@ -162,11 +168,6 @@ def _sum(bucket: Bucket, views: list[np.ndarray]) -> np.ndarray:
     for m in bucket.merges:
         ops.append(ops[m.left] + ops[m.right])
     return ops[-1]
-
-
-_GATHER_FROM = 4096
-"""Clique entries from which the maxima are gathered at their argmax (one pass) rather
-than reduced again (numpy's per-call overhead wins below)."""
 
 
 def _max_last(total: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

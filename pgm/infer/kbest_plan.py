@@ -30,6 +30,7 @@ caches it per evidence pattern.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -120,8 +121,9 @@ class Bucket:
     dtypes: tuple[np.dtype, ...]
     blocks: tuple[tuple[int, ...], int, int] | None
 
-    @property
+    @functools.cached_property
     def out_shape(self) -> tuple[int, ...]:
+        """Shape of the output: the separator's states (+ the list axis if k > 1)."""
         sep = tuple(s for i, s in enumerate(self.clique_shape) if i != self.jv)
         return sep if self.kout == 0 else (*sep, self.kout)
 
