@@ -45,8 +45,9 @@ ALPHA = 0.05
 def read_records(source: str) -> list[dict]:
     """The records of a results folder or an episodes.jsonl[.gz] file (torn lines skipped)."""
     path = Path(source)
-    if path.is_dir():
-        path = path / "episodes.jsonl"
+    if path.is_dir():  # a results folder, or a committed one (compressed)
+        plain = path / "episodes.jsonl"
+        path = plain if plain.exists() else path / "episodes.jsonl.gz"
     opener = gzip.open if path.suffix == ".gz" else open
     records = []
     with opener(path, "rt") as handle:
