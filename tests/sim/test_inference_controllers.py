@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cpg import DEFAULT_DOMAINS, GaitParams, convergence_times
+from cpg import DEFAULT_DOMAINS, CPGConfig, GaitParams, convergence_times
 from pgm.presets import fig5_graph, kent2021_graph
 from pgm.spec import save_graph
 from sim.controllers import Observation, make_controller
@@ -45,8 +45,9 @@ def test_proposed_only_executes_candidates_that_converge(graph_files):
         if plan.info["kept"]:
             assert plan.params == running
             continue
-        t_p = convergence_times(state, [plan.params], "proposed", ctrl.cpg_config)[0]
-        assert math.isfinite(t_p) and t_p <= ctrl.cpg_config.horizon_s
+        config = CPGConfig()  # neither the controller nor the observation names one
+        t_p = convergence_times(state, [plan.params], "proposed", config)[0]
+        assert math.isfinite(t_p) and t_p <= config.horizon_s
         assert plan.T_P == pytest.approx(t_p)
 
 
