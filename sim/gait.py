@@ -111,6 +111,7 @@ class GaitDriver:
         self._forces = (kinematics.geometry.torque_limits * motor.torque_scale).tolist()
         self._kp = [motor.position_gain] * 18
         self._kd = [motor.velocity_gain] * 18
+        self._zeros = [0.0] * 18  # target velocities: PyBullet's default, passed positionally
         self._position_control = client.POSITION_CONTROL
         # the module functions with this client's id skip BulletClient's per-call wrapper
         # (a measurable share of a 1/240 s step); it is still this one client
@@ -163,23 +164,24 @@ class GaitDriver:
 
     def command(self) -> None:
         """Send the current targets to the motors (no physics step, no CPG step)."""
-        self._set_motors(
-            self._body,
-            self._joints,
-            self._position_control,
-            targetPositions=self.joint_targets().tolist(),
-            forces=self._forces,
-            positionGains=self._kp,
-            velocityGains=self._kd,
-            physicsClientId=self._cid,
-        )
+        self._set_motors(*self.motor_arguments(self.joint_targets().tolist()))
+
+    def motor_arguments(self, targets: list) -> tuple:
+        """The positional arguments of ``pybullet.setJointMotorControlArray`` that send the
+        (18,) ``targets`` (rad) with this driver's torque limits and gains (target velocity
+        0, PyBullet's default; benchmarks/bench_sim.py replays commands with these)."""
+        return (
+            self._body, self._joints, self._position_control, targets, self._zeros,
+            self._forces, self._kp, self._kd, self._cid,
+        )  # fmt: skip
 
     def hold(self, steps: int) -> None:
         """Step the physics ``steps`` times holding the current targets (settling); the
         contacts of these steps are not counted."""
         self.command()
+        step_simulation, cid = self._step_simulation, self._cid
         for _ in range(int(steps)):
-            self.client.stepSimulation()
+            step_simulation(cid)
 
     def step(self) -> None:
         """One control + physics step (CPG advance, IK, motors, physics, contact accounting)."""
@@ -188,41 +190,49 @@ class GaitDriver:
     def run(self, steps: int) -> None:
         """``steps`` control + physics steps: per step one compiled call (CPG advance, foot
         targets, IK, offsets), one motor command, the physics step and the accounting of
-        :meth:`count_contacts` (inlined: this loop is the simulator's hot path)."""
-        kernel, cpg, offsets, targets = self._kernel, self.cpg, self._joint_offsets, self._targets
+        :meth:`count_contacts` (inlined: this loop is the simulator's hot path; PyBullet's
+        functions take positional arguments, which they parse faster than keywords)."""
+        cpg, offsets, targets, dt = self.cpg, self._joint_offsets, self._targets, self.dt
+        control, packed = self._kernel.bound(cpg)
+        z, time_s = cpg._state, cpg.time_s  # the state advances in place
         body, joints, mode, cid = self._body, self._joints, self._position_control, self._cid
-        forces, kp, kd, log = self._forces, self._kp, self._kd, self.command_log
+        zeros, forces, kp, kd, log = self._zeros, self._forces, self._kp, self._kd, self.command_log
         set_motors, step_simulation = self._set_motors, self._step_simulation
         contacts, joint_states = self._contacts, self._joint_states
         work = self_steps = chassis_steps = 0
         n = int(steps)
-        for _ in range(n):
-            if not kernel.step(cpg, offsets, targets):
-                from cpg import CPGDivergenceError
-
-                raise CPGDivergenceError(f"CPG state diverged under {cpg.params!r}")
-            set_motors(
-                body, joints, mode, targetPositions=targets.tolist(), forces=forces,
-                positionGains=kp, velocityGains=kd, physicsClientId=cid,
-            )  # fmt: skip
-            step_simulation(physicsClientId=cid)
-            for _, velocity, _, torque in joint_states(body, joints, physicsClientId=cid):
-                work += abs(velocity * torque)
-            if contacts(bodyA=body, bodyB=body, physicsClientId=cid):
-                self_steps += 1
-            if contacts(bodyA=body, linkIndexA=-1, physicsClientId=cid):
-                chassis_steps += 1
-            if log is not None:
-                log.append(targets.copy())
+        try:
+            for _ in range(n):
+                time_s += dt
+                if not control(z, packed, offsets, targets):
+                    self._diverged(z)
+                set_motors(body, joints, mode, targets.tolist(), zeros, forces, kp, kd, cid)
+                step_simulation(cid)
+                for _, velocity, _, torque in joint_states(body, joints, cid):
+                    work += abs(velocity * torque)
+                if contacts(body, body, -2, -2, cid):  # bodyA, bodyB, linkIndexA, linkIndexB
+                    self_steps += 1
+                if contacts(body, -1, -1, -2, cid):  # the chassis (link -1) with anything
+                    chassis_steps += 1
+                if log is not None:
+                    log.append(targets.copy())
+        finally:
+            cpg.time_s = time_s
         stats = self.contacts
         stats.steps += n
         stats.self_contact_steps += self_steps
         stats.chassis_contact_steps += chassis_steps
         stats.energy_J += work * self._physics_dt
 
+    def _diverged(self, z: np.ndarray) -> None:
+        from cpg import CPGDivergenceError
+
+        z[:] = np.nan
+        raise CPGDivergenceError(f"CPG state diverged under {self.cpg.params!r}")
+
     def physics_step(self) -> None:
         """A physics step holding the last motor targets (control_period_steps > 1)."""
-        self._step_simulation(physicsClientId=self._cid)
+        self._step_simulation(self._cid)
         self.count_contacts()
 
     def count_contacts(self) -> None:
@@ -231,12 +241,12 @@ class GaitDriver:
         stats = self.contacts
         stats.steps += 1
         power = 0.0
-        for _, velocity, _, torque in self._joint_states(body, self._joints, physicsClientId=cid):
+        for _, velocity, _, torque in self._joint_states(body, self._joints, cid):
             power += abs(velocity * torque)
         stats.energy_J += power * self._physics_dt
-        if contacts(bodyA=body, bodyB=body, physicsClientId=cid):
+        if contacts(body, body, -2, -2, cid):  # bodyA, bodyB, linkIndexA, linkIndexB
             stats.self_contact_steps += 1
         # the chassis never collides with its own legs (they are its descendants), so any
         # contact of link -1 is with the terrain (or another body placed in the world)
-        if contacts(bodyA=body, linkIndexA=-1, physicsClientId=cid):
+        if contacts(body, -1, -1, -2, cid):
             stats.chassis_contact_steps += 1

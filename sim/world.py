@@ -89,8 +89,9 @@ class World:
         self.robot = load_robot(c, self.geometry)
         self.driver = None
 
-    def start(self, params, formulation: str, xy, yaw: float) -> None:
-        """A new CPG on its limit cycle, the robot placed at ``xy``/``yaw`` and settled."""
+    def start(self, params, formulation: str, xy, yaw: float, settle: bool = True) -> None:
+        """A new CPG on its limit cycle, the robot placed at ``xy``/``yaw`` and settled
+        (``settle=False``: not yet; :meth:`settle` then does it)."""
         cpg = self.cpg_module.CPG(params, formulation, self.cpg_config)
         motor = self.motor
         if self.torque_scale != 1.0:
@@ -103,8 +104,13 @@ class World:
         )  # fmt: skip
         self.driver.command_log = self.command_log
         self.driver.place(xy, yaw)
-        self.driver.hold(int(round(SETTLE_S / self.dt)))
+        if settle:
+            self.settle()
         self.steps = 0
+
+    def settle(self) -> None:
+        """Hold the placed robot still for :data:`SETTLE_S` (physics steps, not counted)."""
+        self.driver.hold(int(round(SETTLE_S / self.dt)))
 
     def switch(self, params, formulation: str) -> None:
         """New parameters, keeping the oscillator state (a new formulation: a new CPG)."""
