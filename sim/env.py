@@ -186,6 +186,7 @@ class _Episode:
         self.records: list[dict] = []  # every decision's record (the info of its step)
         self.frames = 0  # perception frames taken (observe), the first at t = 0 by reset
         self.timing = {"controller_s": 0.0, "perception_s": 0.0, "convergence_s": 0.0}
+        self.errors: tuple | None = None  # (pose, path errors) of the last pose asked for
 
 
 class PathFollowingEnv(gymnasium.Env):
@@ -227,6 +228,10 @@ class PathFollowingEnv(gymnasium.Env):
             config.sim, config.motor, config.geometry, config.cpg_config,
             config.control_period_steps,
         )  # fmt: skip
+        import pybullet  # imported (quietly) by the client above; it prints when first imported
+
+        self._base_pose = pybullet.getBasePositionAndOrientation
+        self._euler = pybullet.getEulerFromQuaternion
         dt = self.world.dt
         self._record_every = max(1, int(round(1.0 / (config.trajectory_rate_hz * dt))))
         self._replan_every = max(1, int(round(config.replan_period_s / dt)))
@@ -304,7 +309,8 @@ class PathFollowingEnv(gymnasium.Env):
             noise = math.sqrt(sum(f.depth_noise_m**2 for f in self.faults))
             self.perception = perception.DepthCameraPerception(depth_noise_m=noise)
         else:
-            self.perception = perception.GroundTruthPerception(terrain.obstacles)
+            # the truth itself (exact, no noise): its E is E_true, computed once (_observe)
+            self.perception = self.truth
         _call_if_present(self.perception, "reset", seed)
         period = getattr(self.perception, "frame_period_s", None)
         self._frame_every = None if period is None else max(1, int(round(period / self.world.dt)))
@@ -314,17 +320,29 @@ class PathFollowingEnv(gymnasium.Env):
         """Perceive at ``pose``: the context of the next decision."""
         ep, client, body = self._ep, self.world.client, self.world.robot.body_id
         t0 = time.perf_counter()
-        e = float(self.perception.estimate(client, body, pose))
+        e = e_raw = float(self.perception.estimate(client, body, pose))
         for fault in self.faults:
             e = float(fault.perceive(e))
         ep.timing["perception_s"] += time.perf_counter() - t0
-        e_true = float(self.truth.estimate(client, body, pose))
+        if self.perception is self.truth:  # the same heightmap at the same pose
+            e_true = e_raw
+        else:
+            e_true = float(self.truth.estimate(client, body, pose))
         b = float(self.pursuit.curvature(pose))
         ep.progress_m = float(self.pursuit.progress_m)
         ep.context = {"t": t, "pose": pose, "E": e, "E_true": e_true, "B": b}
 
     def _path_errors(self, pose) -> tuple[float, float]:
-        """(signed crosstrack m, heading error rad) of ``pose`` against the path."""
+        """(signed crosstrack m, heading error rad) of ``pose`` against the path (the
+        reward and the observation of a step ask for the same pose: computed once)."""
+        cached = self._ep.errors
+        if cached is not None and cached[0] is pose:  # the cache holds it: never a new one
+            return cached[1]
+        errors = self._crosstrack_heading(pose)
+        self._ep.errors = (pose, errors)
+        return errors
+
+    def _crosstrack_heading(self, pose) -> tuple[float, float]:
         path = self.config.path
         dist, s = path.project(pose[:2])
         ds = 1e-3
@@ -417,14 +435,16 @@ class PathFollowingEnv(gymnasium.Env):
         """At a record tick: faults' joint offsets, pose, NaN/tip/success/stuck checks."""
         ep, world, cfg = self._ep, self.world, self.config
         t = step * world.dt
-        offsets = [o for f in self.faults if (o := f.joint_offsets(t)) is not None]
-        if offsets:
-            world.driver.joint_offsets = np.sum(offsets, axis=0)
+        if self.faults:
+            offsets = [o for f in self.faults if (o := f.joint_offsets(t)) is not None]
+            if offsets:
+                world.driver.joint_offsets = np.sum(offsets, axis=0)
         c, body = world.client, world.robot.body_id
-        position, orientation = c.getBasePositionAndOrientation(body)
-        rpy = c.getEulerFromQuaternion(orientation)
+        # PyBullet's own functions with the client's id: BulletClient wraps every call
+        position, orientation = self._base_pose(body, c._client)
+        rpy = self._euler(orientation)
         x, y = position[0], position[1]
-        if not all(math.isfinite(v) for v in (*position, *rpy)):
+        if not all(map(math.isfinite, position + rpy)):
             return "nan_state"
         if ep.rows:
             ep.distance_m += math.hypot(x - ep.rows[-1][1], y - ep.rows[-1][2])
