@@ -41,6 +41,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
 from sim.elevation_map import ElevationMap, ElevationMapConfig
@@ -192,19 +193,43 @@ def region_cells(
     reach = region.reach_m + c
     i = np.arange(math.floor((x - reach) / c), math.floor((x + reach) / c) + 1)
     j = np.arange(math.floor((y - reach) / c), math.floor((y + reach) / c) + 1)
-    dx = ((i + 0.5) * c - x)[:, None]
-    dy = ((j + 0.5) * c - y)[None, :]
-    cos, sin = math.cos(yaw), math.sin(yaw)
+    dx = (i + 0.5) * c - x
+    dy = (j + 0.5) * c - y
     hx, hy = region.footprint_half_m
-    # distance from each centre to the footprint rectangle, in the yaw frame (as
-    # RegionConfig.contains_body, written out to skip the (R, C, 2) intermediates)
-    gx = np.maximum(np.abs(cos * dx + sin * dy) - hx, 0.0)
-    gy = np.maximum(np.abs(-sin * dx + cos * dy) - hy, 0.0)
-    mask = gx * gx + gy * gy <= region.margin_m**2
-    centres = np.empty((*mask.shape, 2))
-    centres[..., 0] = x + dx
-    centres[..., 1] = y + dy
+    mask = np.empty((len(dx), len(dy)), dtype=np.bool_)
+    centres = np.empty((len(dx), len(dy), 2))
+    _region_mask(
+        dx, dy, math.cos(yaw), math.sin(yaw), float(hx), float(hy), region.margin_m**2, x, y,
+        mask, centres,
+    )  # fmt: skip
     return (int(i[0]), int(j[0])), centres, mask
+
+
+@numba.njit(cache=True, nogil=True)
+def _region_mask(dx, dy, cos, sin, hx, hy, margin2, x, y, mask, centres):  # pragma: no cover
+    # distance from each centre to the footprint rectangle, in the yaw frame (as
+    # RegionConfig.contains_body): the floating-point operations of the numpy expression
+    # max(|cos dx + sin dy| - hx, 0) etc. one cell at a time, in one pass (compiled: the
+    # dozen (R, C) numpy temporaries took 0.38 ms per decision in the episode loop)
+    for r in range(dx.shape[0]):
+        for q in range(dy.shape[0]):
+            gx = abs(cos * dx[r] + sin * dy[q]) - hx
+            gy = abs(-sin * dx[r] + cos * dy[q]) - hy
+            gx = gx if gx > 0.0 else 0.0
+            gy = gy if gy > 0.0 else 0.0
+            mask[r, q] = gx * gx + gy * gy <= margin2
+            centres[r, q, 0] = x + dx[r]
+            centres[r, q, 1] = y + dy[q]
+
+
+@numba.njit(cache=True, nogil=True)
+def _raise_to_boxes(heights, a0, a1, b0, b1, top, boxes):  # pragma: no cover
+    # heights[a0:a1, b0:b1] = max(heights, top) for each box k in boxes (axis-aligned)
+    for k in boxes:
+        for r in range(a0[k], a1[k]):
+            for q in range(b0[k], b1[k]):
+                if heights[r, q] < top[k]:
+                    heights[r, q] = top[k]
 
 
 @dataclass(frozen=True, eq=False)
@@ -533,11 +558,13 @@ class GroundTruthPerception:
             b1 = np.floor((obs[:, 1] + ey) / c - 0.5 - first[1] + 1e-9).astype(np.int64) + 1
             a0, b0 = np.maximum(a0, 0), np.maximum(b0, 0)
             a1, b1 = np.minimum(a1, rows), np.minimum(b1, cols)
-            for k in np.flatnonzero((a0 < a1) & (b0 < b1)):
+            hit = (a0 < a1) & (b0 < b1)
+            # axis-aligned: the index range is the box (compiled); the maximum does not
+            # depend on the order in which the boxes are raised
+            aligned = np.flatnonzero(hit & (obs[:, 5] == 0.0))
+            _raise_to_boxes(heights, a0, a1, b0, b1, obs[:, 4].copy(), aligned)
+            for k in np.flatnonzero(hit & (obs[:, 5] != 0.0)):
                 block = heights[a0[k] : a1[k], b0[k] : b1[k]]
-                if obs[k, 5] == 0.0:  # axis-aligned: the index range is the box
-                    np.maximum(block, obs[k, 4], out=block)
-                    continue
                 pts = centres[a0[k] : a1[k], b0[k] : b1[k]].reshape(-1, 2)
                 inside = inside_boxes(pts, obs[k : k + 1]).reshape(block.shape)
                 block[inside] = np.maximum(block[inside], obs[k, 4])
