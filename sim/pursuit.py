@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.paths import Path
+from sim.paths import Path, _project_points
 
 __all__ = ["PurePursuit", "PurePursuitConfig", "pure_pursuit_curvature"]
 
@@ -129,12 +129,17 @@ class PurePursuit:
         if hi <= lo or len(window) < 2:
             return lo
         # Drop a zero-length first/last piece (progress exactly on a waypoint).
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(window, axis=0), axis=1) > 1e-12])
-        window = window[keep]
-        if len(window) < 2:
-            return lo
-        _, s_local = Path("window", window).project(position)
-        self.progress_m = lo + s_local
+        pieces = np.linalg.norm(np.diff(window, axis=0), axis=1)
+        keep = pieces > 1e-12
+        if not keep.all():
+            window = window[np.concatenate([[True], keep])]
+            if len(window) < 2:
+                return lo
+            pieces = np.linalg.norm(np.diff(window, axis=0), axis=1)
+        # Path(window).project without building (and validating) a Path: the same arrays
+        cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
+        _, s_local = _project_points(window, cumulative, position[None])
+        self.progress_m = lo + float(s_local[0])
         return self.progress_m
 
     def _goal(self, position: np.ndarray) -> tuple[np.ndarray, float | None]:
