@@ -89,3 +89,56 @@ def test_compiled_control_step_equals_cpg_advance_then_ik(formulation):
         np.testing.assert_array_equal(fused.state, reference.state)
         np.testing.assert_array_equal(out, expected)
     assert fused.time_s == pytest.approx(reference.time_s)
+
+
+def _keyword_call_steps(driver, steps: int) -> tuple[int, int, float]:
+    """The loop as it was written before its PyBullet calls went positional: keywords,
+    no target velocities (PyBullet's default 0). (self steps, chassis steps, energy J)."""
+    import pybullet
+
+    self_steps = chassis_steps = 0
+    work = 0.0
+    for _ in range(steps):
+        assert driver._kernel.step(driver.cpg, driver._joint_offsets, driver._targets)
+        pybullet.setJointMotorControlArray(
+            driver._body, driver._joints, driver._position_control,
+            targetPositions=driver._targets.tolist(), forces=driver._forces,
+            positionGains=driver._kp, velocityGains=driver._kd, physicsClientId=driver._cid,
+        )  # fmt: skip
+        pybullet.stepSimulation(physicsClientId=driver._cid)
+        states = pybullet.getJointStates(driver._body, driver._joints, physicsClientId=driver._cid)
+        for _, velocity, _, torque in states:
+            work += abs(velocity * torque)
+        body, cid = driver._body, driver._cid
+        self_steps += bool(pybullet.getContactPoints(bodyA=body, bodyB=body, physicsClientId=cid))
+        chassis = pybullet.getContactPoints(bodyA=body, linkIndexA=-1, physicsClientId=cid)
+        chassis_steps += bool(chassis)
+    return self_steps, chassis_steps, work * driver._physics_dt
+
+
+@pytest.mark.parametrize(
+    "params", [_tripod(a1=0.4, a2=0.1), _tripod(a1=0.1, a2=0.1, b=0.05, h=0.12)],
+    ids=["legs-cross", "chassis-low"],
+)  # fmt: skip
+def test_positional_pybullet_calls_of_the_loop_equal_the_keyword_calls(params):
+    from sim.terrain import make_terrain
+    from sim.world import World
+
+    terrain = make_terrain(RolloutConfig(params=params, obstacle_height_m=0.1).terrain_config())
+    outcomes = []
+    for positional in (True, False):
+        world = World()
+        world.rebuild(terrain)
+        world.start(params, "proposed", (0.0, 0.0), 0.0)
+        driver = world.driver
+        if positional:
+            driver.run(480)
+            stats = driver.contacts
+            counts = (stats.self_contact_steps, stats.chassis_contact_steps, stats.energy_J)
+        else:
+            counts = _keyword_call_steps(driver, 480)
+        pose = world.client.getBasePositionAndOrientation(world.robot.body_id)
+        outcomes.append((counts, pose, driver.cpg.time_s, driver.cpg.state.tolist()))
+        world.close()
+    assert outcomes[0] == outcomes[1]
+    assert outcomes[0][0][0] + outcomes[0][0][1] > 0  # contacts happened: the counts are tested

@@ -209,6 +209,24 @@ def test_region_cells_are_the_cells_whose_centres_lie_in_the_region():
     assert not mask[0].any() and not mask[-1].any()  # the patch reaches beyond the region
 
 
+@pytest.mark.parametrize("region", [RegionConfig(), RegionConfig(0.3, (0.4, 0.2), 0.03)])
+def test_compiled_region_cells_equal_the_numpy_expression_to_the_bit(region):
+    # the compiled pass must do the same floating-point operations as the numpy form
+    rng = np.random.default_rng(5)
+    hx, hy = region.footprint_half_m
+    for x, y, yaw in rng.uniform((-5.0, -5.0, -4.0), (5.0, 5.0, 4.0), (50, 3)):
+        first, centres, mask = region_cells((x, y, yaw), region)
+        c = region.cell_m
+        dx = ((first[0] + np.arange(mask.shape[0]) + 0.5) * c - x)[:, None]
+        dy = ((first[1] + np.arange(mask.shape[1]) + 0.5) * c - y)[None, :]
+        cos, sin = math.cos(yaw), math.sin(yaw)
+        gx = np.maximum(np.abs(cos * dx + sin * dy) - hx, 0.0)
+        gy = np.maximum(np.abs(-sin * dx + cos * dy) - hy, 0.0)
+        np.testing.assert_array_equal(mask, gx * gx + gy * gy <= region.margin_m**2)
+        np.testing.assert_array_equal(centres[..., 0], np.broadcast_to(x + dx, mask.shape))
+        np.testing.assert_array_equal(centres[..., 1], np.broadcast_to(y + dy, mask.shape))
+
+
 def test_ground_truth_noise_is_seeded_and_nonnegative():
     field = box_field(0.05)
     pose = (0.0, 0.0, 0.0)
