@@ -113,7 +113,7 @@ def physics_alone(commands: list, start) -> tuple[float, float, float, float, fl
 
 def piece_costs(commands: list, start) -> dict[str, float]:
     """CPU microseconds per walking step of the loop's per-step pieces added one by one to
-    the replay of (a) (in place: the physics between them, as in the loop), best of 2."""
+    the replay of (a) (in place: the physics between them, as in the loop), best of 3."""
     import pybullet
 
     from cpg import GaitParams
@@ -124,7 +124,7 @@ def piece_costs(commands: list, start) -> dict[str, float]:
     levels = ("tolist + motor command + physics step", "+ compiled control step",
               "+ getJointStates + energy sum", "+ two getContactPoints")  # fmt: skip
     best = dict.fromkeys(levels, math.inf)
-    for _ in range(2):
+    for _ in range(3):
         for level, name in enumerate(levels):
             world = World()
             world.rebuild(terrain)
