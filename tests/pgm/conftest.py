@@ -82,29 +82,3 @@ def graph_case(request):
     """(graph, context, seed) for a random graph; kinds cycle chain, tree, loopy."""
     seed = request.param
     return random_graph(seed, KINDS[seed % 3]), random_context(seed), seed
-
-
-def brute_force_joint(tables) -> np.ndarray:
-    """The whole joint log-potential (shape ``tables.sizes``) by broadcasting: the oracle.
-
-    Independent of every backend: each table is laid out over all variables with plain
-    reshapes and summed.
-    """
-    n = len(tables.sizes)
-    joint = np.zeros(tables.sizes)
-    for axes, table in zip(tables.axes, tables.tables):
-        shape = [tables.sizes[i] if i in axes else 1 for i in range(n)]
-        joint = joint + np.asarray(table).reshape(shape)
-    return joint
-
-
-def random_evidence(graph: FactorGraph, seed: int, count: int) -> dict:
-    """``count`` distinct variables of ``graph`` observed at seeded random values."""
-    rng = np.random.default_rng(20_000 + seed)
-    chosen = rng.choice(len(graph.variables), size=count, replace=False)
-    return {
-        graph.variables[i].name: graph.variables[i].values[
-            int(rng.integers(graph.variables[i].size))
-        ]
-        for i in sorted(int(c) for c in chosen)
-    }

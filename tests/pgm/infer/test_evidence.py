@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import brute_force_joint, random_evidence
+from pgm_test_helpers import brute_force_joint, random_evidence
 
 from pgm import BACKENDS, FactorGraph, SpecError, TabularFactor, Variable, evaluate, infer, score
 

@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import brute_force_joint, random_evidence
+from pgm_test_helpers import brute_force_joint, random_evidence
 
 from pgm import (
     FactorGraph,
