@@ -44,6 +44,13 @@ __all__ = ["EXECUTORS", "Runner", "RunFailure", "run_many", "simulate"]
 
 EXECUTORS = ("serial", "process", "ray")
 
+#: runs a worker (process or ray) does before a fresh one replaces it. PyBullet 3.2's
+#: createCollisionShape/createVisualShape keep two references to each vertex list they
+#: are given and never release them, so a worker building obstacle terrains grows by
+#: ≈ 0.24 MB per run (a GA worker passed 1 GB in 15 generations); recycling bounds
+#: that at ≈ 120 MB. Results do not depend on it (each run builds its own client).
+RUNS_PER_WORKER = 500
+
 
 def simulate(config) -> Any:
     """Run one config: an EpisodeConfig gives an EpisodeResult, a RolloutConfig a RolloutResult."""
@@ -96,7 +103,11 @@ class Runner:
     """
 
     def __init__(
-        self, executor: str = "process", workers: int | None = None, ray_address: str | None = None
+        self,
+        executor: str = "process",
+        workers: int | None = None,
+        ray_address: str | None = None,
+        runs_per_worker: int = RUNS_PER_WORKER,
     ) -> None:
         if executor not in EXECUTORS:
             raise ValueError(f"executor: {executor!r} is not one of {', '.join(EXECUTORS)}")
@@ -104,7 +115,10 @@ class Runner:
             raise ValueError("workers: expected an integer >= 1")
         if ray_address is not None and executor != "ray":
             raise ValueError("ray_address: only used with executor 'ray'")
+        if isinstance(runs_per_worker, bool) or not int(runs_per_worker) >= 1:
+            raise ValueError("runs_per_worker: expected an integer >= 1")
         self.executor = executor
+        self.runs_per_worker = int(runs_per_worker)
         self.workers = int(workers) if workers is not None else _default_workers()
         self.ray_address = ray_address
         self._pool = None
@@ -199,6 +213,7 @@ class Runner:
                 max_workers=min(self.workers, max(1, len(configs))),
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_ignore_sigint,
+                max_tasks_per_child=self.runs_per_worker,
             )
         futures = [self._pool.submit(_run_safely, item) for item in enumerate(configs)]
         for future in as_completed(futures):
@@ -221,7 +236,7 @@ class Runner:
                         configure_logging=False,
                     )
                 self._ray_owned = True
-            self._remote = ray.remote(num_cpus=1)(_run_safely)
+            self._remote = ray.remote(num_cpus=1, max_calls=self.runs_per_worker)(_run_safely)
         self._ray_pending = [self._remote.remote(item) for item in enumerate(configs)]
         while self._ray_pending:
             ready, self._ray_pending = ray.wait(self._ray_pending, num_returns=1)

@@ -54,6 +54,13 @@ def test_process_executor_gives_identical_results(serial_results):
 
 
 @pytest.mark.slow
+def test_workers_recycled_after_every_run_give_identical_results(serial_results):
+    # runs_per_worker bounds PyBullet's per-run leak; a fresh worker per run changes nothing
+    with Runner("process", workers=1, runs_per_worker=1) as runner:
+        _assert_same(runner.map(_configs()), serial_results)
+
+
+@pytest.mark.slow
 def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results):
     pytest.importorskip("ray")
     _assert_same(run_many(_configs(), executor="ray", workers=2), serial_results)
@@ -62,8 +69,9 @@ def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results)
 @pytest.mark.parametrize(
     "kwargs, field",
     [({"executor": "mpi"}, "executor"), ({"workers": 0}, "workers"),
-     ({"executor": "process", "ray_address": "auto"}, "ray_address")],
-    ids=["executor", "workers", "address-without-ray"],
+     ({"executor": "process", "ray_address": "auto"}, "ray_address"),
+     ({"runs_per_worker": 0}, "runs_per_worker")],
+    ids=["executor", "workers", "address-without-ray", "runs-per-worker"],
 )  # fmt: skip
 def test_bad_runner_arguments_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
