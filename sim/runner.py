@@ -44,11 +44,13 @@ __all__ = ["EXECUTORS", "Runner", "RunFailure", "run_many", "simulate"]
 
 EXECUTORS = ("serial", "process", "ray")
 
-#: runs a worker (process or ray) does before a fresh one replaces it. PyBullet 3.2's
-#: createCollisionShape/createVisualShape keep two references to each vertex list they
-#: are given and never release them, so a worker building obstacle terrains grows by
-#: ≈ 0.24 MB per run (a GA worker passed 1 GB in 15 generations); recycling bounds
-#: that at ≈ 120 MB. Results do not depend on it (each run builds its own client).
+#: runs per process worker after which the pool is replaced by a fresh one, between two
+#: calls (never inside one: ProcessPoolExecutor's own max_tasks_per_child can leave a
+#: stray replacement worker behind at shutdown). PyBullet 3.2's createCollisionShape/
+#: createVisualShape keep two references to each vertex list they are given and never
+#: release them, so a worker building obstacle terrains grows by ≈ 0.24 MB per run (a
+#: GA worker reached 1.3 GB in 15 generations). Results do not depend on it (each run
+#: builds its own client). Ray workers are not recycled.
 RUNS_PER_WORKER = 500
 
 
@@ -122,6 +124,7 @@ class Runner:
         self.workers = int(workers) if workers is not None else _default_workers()
         self.ray_address = ray_address
         self._pool = None
+        self._pool_runs = 0  # runs sent to the current pool
         self._ray_owned = False
         self._remote = None
         self._ray_pending: list = []
@@ -208,13 +211,17 @@ class Runner:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
+        if self._pool is not None and self._pool_runs >= self.runs_per_worker * self.workers:
+            self._pool.shutdown(wait=True)  # every run of the last call has finished
+            self._pool = None
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
                 max_workers=min(self.workers, max(1, len(configs))),
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_ignore_sigint,
-                max_tasks_per_child=self.runs_per_worker,
             )
+            self._pool_runs = 0
+        self._pool_runs += len(configs)
         futures = [self._pool.submit(_run_safely, item) for item in enumerate(configs)]
         for future in as_completed(futures):
             yield future.result()
@@ -236,7 +243,7 @@ class Runner:
                         configure_logging=False,
                     )
                 self._ray_owned = True
-            self._remote = ray.remote(num_cpus=1, max_calls=self.runs_per_worker)(_run_safely)
+            self._remote = ray.remote(num_cpus=1)(_run_safely)
         self._ray_pending = [self._remote.remote(item) for item in enumerate(configs)]
         while self._ray_pending:
             ready, self._ray_pending = ray.wait(self._ray_pending, num_returns=1)

@@ -54,10 +54,17 @@ def test_process_executor_gives_identical_results(serial_results):
 
 
 @pytest.mark.slow
-def test_workers_recycled_after_every_run_give_identical_results(serial_results):
-    # runs_per_worker bounds PyBullet's per-run leak; a fresh worker per run changes nothing
+def test_a_recycled_pool_gives_identical_results(serial_results):
+    # runs_per_worker bounds PyBullet's per-run leak; a fresh pool per call changes nothing
+    import multiprocessing
+
     with Runner("process", workers=1, runs_per_worker=1) as runner:
-        _assert_same(runner.map(_configs()), serial_results)
+        first = runner.map(_configs()[:2])
+        pool = runner._pool
+        second = runner.map(_configs()[2:])
+        assert runner._pool is not pool  # replaced between the calls
+        _assert_same(first + second, serial_results)
+    assert multiprocessing.active_children() == []
 
 
 @pytest.mark.slow
