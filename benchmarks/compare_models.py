@@ -3,9 +3,10 @@
 Each ``--model LABEL=SOURCE`` names a results folder of ``gaitgraph evaluate`` (its
 ``episodes.jsonl``) or an ``episodes.jsonl[.gz]`` file; the episodes of ``--controller``
 (default ``proposed``) in each are relabelled ``"<controller> (LABEL)"`` and written
-together as the benchmark's tables and figure (:func:`gaitgraph.benchmark_report.write_benchmark`)
-into ``--out``, plus ``comparison.md``: per terrain cell (family, level; pooled over the
-paths), each model against the first (the reference):
+together into ``--out``: the benchmark's tables and figure
+(:func:`gaitgraph.benchmark_report.write_benchmark`), the relabelled records
+(``episodes.jsonl.gz``) and ``comparison.md``: per terrain cell (family, level; pooled
+over the paths), each model against the first (the reference):
 
 * success — counts, the difference in rate, and the two-sided p-value of Fisher's exact
   test, with Holm's step-down correction over all the cells of that comparison (the
@@ -143,7 +144,10 @@ def main() -> None:
         if missing:
             parser.error(f"--model {label}: not the same episodes as {models[0][0]}: {missing[0]}")
     out = Path(args.out)
-    write_benchmark([r for _, recs in models for r in recs], out, RobotGeometry().total_mass_kg)
+    records = [r for _, recs in models for r in recs]
+    write_benchmark(records, out, RobotGeometry().total_mass_kg)
+    with gzip.open(out / "episodes.jsonl.gz", "wt") as handle:
+        handle.writelines(json.dumps(r) + "\n" for r in records)
     lines = [
         "| comparison | family | level (m) | successes | Δ success | Fisher p | Holm p | "
         "significant | Δ crosstrack (m) [95 %] | significant |",

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -126,6 +127,7 @@ class Runner:
         self._pool = None
         self._pool_runs = 0  # runs sent to the current pool
         self._ray_owned = False
+        self._saved_handlers: dict = {}  # signal handlers before ray.init
         self._remote = None
         self._ray_pending: list = []
 
@@ -161,12 +163,16 @@ class Runner:
                 if process.is_alive():
                     process.kill()
                     process.join(timeout=1.0)
-        if self._ray_pending:
+        if self._ray_pending and not self._ray_owned:
             import ray
 
+            # an existing cluster keeps running: its tasks of ours must be cancelled. A
+            # local cluster of ours is shut down instead, which ends its workers at once
+            # (ray.cancel racing a task that just finished aborts the driver in Ray 2.x:
+            # "Tried to complete task that was not pending")
             for ref in self._ray_pending:
                 ray.cancel(ref, force=True)
-            self._ray_pending = []
+        self._ray_pending = []
         self._close_ray()
 
     def _close_ray(self) -> None:
@@ -175,6 +181,11 @@ class Runner:
 
             ray.shutdown()
             self._ray_owned = False
+            # ray.init installs its own SIGTERM/SIGINT handlers in the driver and
+            # shutdown leaves them: give the caller's back
+            for signum, handler in self._saved_handlers.items():
+                signal.signal(signum, handler)
+            self._saved_handlers = {}
         self._remote = None
 
     def map(self, configs: Sequence, progress: Callable[[int, int], None] | None = None) -> list:
@@ -231,6 +242,10 @@ class Runner:
 
         if self._remote is None:
             if not ray.is_initialized():
+                if threading.current_thread() is threading.main_thread():
+                    self._saved_handlers = {
+                        s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)
+                    }
                 if self.ray_address is not None:
                     ray.init(address=self.ray_address, log_to_driver=False)
                 else:
