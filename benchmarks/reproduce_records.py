@@ -2,8 +2,8 @@
 
 A results file (``episodes.jsonl[.gz]`` or a results folder) was written by ``gaitgraph
 evaluate --config CONFIG`` at some commit; this re-plans the same evaluation from CONFIG
-(plus the ``--controllers``/``--graph`` it was run with), picks ``--count`` of its
-episodes (a seeded choice spread over the terrain cells), runs them serially with this
+(plus the ``--controllers``/``--graph`` it was run with), picks up to ``--count`` of its
+episodes (a seeded choice, one per terrain cell), runs them serially with this
 checkout's code and compares each new record with the stored one field by field:
 success, failure reason, crosstrack, energy, chassis contact, distance, and every
 replan's executed parameters and E. Exact equality is the expectation (the simulator
