@@ -37,6 +37,7 @@ import numpy as np
 from scipy.stats import fisher_exact
 
 from gaitgraph.benchmark_report import terrain_of, write_benchmark
+from gaitgraph.episode_store import EPISODES_FILE, parse_episodes
 from sim.robot import RobotGeometry
 
 BOOTSTRAP_SAMPLES = 10_000
@@ -44,20 +45,14 @@ ALPHA = 0.05
 
 
 def read_records(source: str) -> list[dict]:
-    """The records of a results folder or an episodes.jsonl[.gz] file (torn lines skipped)."""
+    """The records of a results folder or an episodes.jsonl[.gz] file (a torn last line
+    is left out, as ``gaitgraph report`` does)."""
     path = Path(source)
     if path.is_dir():  # a results folder, or a committed one (compressed)
-        plain = path / "episodes.jsonl"
-        path = plain if plain.exists() else path / "episodes.jsonl.gz"
-    opener = gzip.open if path.suffix == ".gz" else open
-    records = []
-    with opener(path, "rt") as handle:
-        for line in handle:
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # a torn last line of an interrupted run
-    return records
+        plain = path / EPISODES_FILE
+        path = plain if plain.exists() else path / f"{EPISODES_FILE}.gz"
+    data = gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+    return parse_episodes(data, path)[0]
 
 
 def cell_of(record: dict) -> tuple[str, float]:

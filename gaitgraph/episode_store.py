@@ -37,6 +37,7 @@ __all__ = [
     "EpisodeStore",
     "order_records",
     "read_episodes",
+    "parse_episodes",
     "read_manifest",
 ]
 
@@ -54,7 +55,13 @@ def read_episodes(path: str | Path) -> tuple[list[dict[str, Any]], int]:
     A torn last line is left out (the intact length then ends before it); a line that is
     not a JSON object elsewhere raises :class:`UserError` naming the line.
     """
-    *complete, _tail = Path(path).read_bytes().split(b"\n")
+    return parse_episodes(Path(path).read_bytes(), path)
+
+
+def parse_episodes(data: bytes, name: str | Path) -> tuple[list[dict[str, Any]], int]:
+    """:func:`read_episodes` of the bytes ``data`` of a file called ``name`` (e.g. a
+    decompressed ``episodes.jsonl.gz``)."""
+    *complete, _tail = data.split(b"\n")
     # ``_tail`` is what follows the last newline: empty in an intact file, the start of a
     # line when a write was cut (a record is written whole, with its newline, in one go)
     records: list[dict[str, Any]] = []
@@ -64,9 +71,9 @@ def read_episodes(path: str | Path) -> tuple[list[dict[str, Any]], int]:
         try:
             record = json.loads(line)
         except ValueError as exc:
-            raise UserError(f"{path}: line {number} is not JSON ({exc})") from None
+            raise UserError(f"{name}: line {number} is not JSON ({exc})") from None
         if not isinstance(record, dict):
-            raise UserError(f"{path}: line {number} is not a JSON object")
+            raise UserError(f"{name}: line {number} is not a JSON object")
         records.append(record)
     intact = sum(len(line) + 1 for line in complete)
     return records, intact
