@@ -46,10 +46,10 @@ def main() -> None:
     from goal_report import record_goal
 
     from cpg import GaitParams
-    from sim.controllers import Observation, make_controller
-    from sim.episode import EpisodeConfig, run_episode
-    from sim.paths import builtin_path
-    from sim.terrain import TerrainConfig
+    from sim.control.controllers import Observation, make_controller
+    from sim.episodes.rollout import EpisodeConfig, run_episode
+    from sim.world.paths import builtin_path
+    from sim.world.terrain import TerrainConfig
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:

@@ -29,9 +29,9 @@ import timeit
 import numpy as np
 from goal_report import record_goal
 
-from sim.controllers import make_controller
-from sim.env import PathFollowingEnv
-from sim.world import World
+from sim.control.controllers import make_controller
+from sim.episodes.env import PathFollowingEnv
+from sim.episodes.scene import World
 
 REPEATS = 5
 _CONFIG = {"path": 1, "terrain": "nonflat", "time_limit_s": 60.0}
@@ -206,8 +206,8 @@ def _work(joint_states) -> float:
 
 def worker_memory_mb() -> float:
     """Peak RSS of one ``process`` worker after a non-flat baseline episode (path 1)."""
-    from sim.rollout import EpisodeConfig
-    from sim.runner import run_many
+    from sim.episodes.rollout import EpisodeConfig
+    from sim.episodes.runner import run_many
 
     run_many([EpisodeConfig(path=1, terrain="nonflat", time_limit_s=5.0)], "process", 1)
     return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024

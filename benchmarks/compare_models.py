@@ -38,7 +38,7 @@ from scipy.stats import fisher_exact
 
 from gaitgraph.benchmark_report import terrain_of, write_benchmark
 from gaitgraph.episode_store import EPISODES_FILE, parse_episodes
-from sim.robot import RobotGeometry
+from sim.world.robot import RobotGeometry
 
 BOOTSTRAP_SAMPLES = 10_000
 ALPHA = 0.05

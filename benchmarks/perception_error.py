@@ -26,9 +26,9 @@ import tomllib
 
 from gaitgraph.benchmark_report import terrain_of
 from gaitgraph.protocol import EvaluationSettings, plan_episodes
-from sim.perception import GroundTruthPerception
-from sim.runner import Runner
-from sim.terrain import make_terrain
+from sim.episodes.runner import Runner
+from sim.world.perception import GroundTruthPerception
+from sim.world.terrain import make_terrain
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,12 +38,12 @@ def frame_cost(calls: int = 120) -> None:
     import math
     import time
 
-    from sim.client import make_client
-    from sim.kinematics import LegKinematics
-    from sim.paths import builtin_path
-    from sim.perception import DepthCameraPerception
-    from sim.robot import load_robot
-    from sim.terrain import TerrainConfig
+    from sim.world.client import make_client
+    from sim.world.kinematics import LegKinematics
+    from sim.world.paths import builtin_path
+    from sim.world.perception import DepthCameraPerception
+    from sim.world.robot import load_robot
+    from sim.world.terrain import TerrainConfig
 
     client, path = make_client(), builtin_path(1)
     config = TerrainConfig(kind="ramp_along_path", obstacle_height_m=0.1, seed=1001)
@@ -79,12 +79,12 @@ def noise_sweep(sigmas=(0.0, 0.005, 0.01, 0.02), step_m: float = 0.4) -> None:
     ``step_m`` along paths 1 and 2 on the 0.10 m levels (seed 1002)."""
     import math
 
-    from sim.client import make_client
-    from sim.kinematics import LegKinematics
-    from sim.paths import builtin_path
-    from sim.perception import DepthCameraPerception
-    from sim.robot import load_robot
-    from sim.terrain import TerrainConfig
+    from sim.world.client import make_client
+    from sim.world.kinematics import LegKinematics
+    from sim.world.paths import builtin_path
+    from sim.world.perception import DepthCameraPerception
+    from sim.world.robot import load_robot
+    from sim.world.terrain import TerrainConfig
 
     client = make_client()
     for number in (1, 2):

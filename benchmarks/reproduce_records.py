@@ -24,7 +24,7 @@ import numpy as np
 from compare_models import read_records
 
 from gaitgraph.protocol import EvaluationSettings, episode_key, plan_episodes, read_config
-from sim.rollout import run_episode
+from sim.episodes.rollout import run_episode
 
 FIELDS = ("success", "failure_reason", "crosstrack_mean_m", "energy_J",
           "chassis_contact_fraction", "distance_m")  # fmt: skip

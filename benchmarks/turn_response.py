@@ -2,7 +2,7 @@
 
 A measurement, not a benchmark of speed: for E in {0, 0.05, 0.1} m and B in
 {0, 0.2, 0.4, 0.7, 1} 1/m, the top-k assignments of the graph (exact inference) are
-each run on flat ground from their own limit cycle for 8 s (``sim.episode.run_rollout``)
+each run on flat ground from their own limit cycle for 8 s (``sim.episodes.rollout.run_rollout``)
 and the curvature they walk is the yaw change over the distance travelled after the
 first 2 s (1/m, > 0 = left). A graph whose answer follows B walks curvatures that grow
 with B; see docs/training.md, "Regularisation".
@@ -23,7 +23,7 @@ CURVATURES_PER_M = (0.0, 0.2, 0.4, 0.7, 1.0)
 
 def walked_curvature(job: tuple) -> float:
     """Curvature (1/m) walked by ``params`` on flat ground, transient dropped."""
-    from sim.episode import RolloutConfig, run_rollout
+    from sim.episodes.rollout import RolloutConfig, run_rollout
 
     params, formulation = job
     result = run_rollout(RolloutConfig(params=params, formulation=formulation, duration_s=8.0))

@@ -7,7 +7,7 @@
     levels_m = [0.05, 0.10, 0.15, 0.20, 0.25]   # maximum obstacle heights, m
     flat = true                                 # also flat ground (level 0)
     [evaluate.benchmark.families.ramp_along_path]   # one table per family:
-    kind = "ramp_along_path"                    # sim.terrain.TerrainConfig fields,
+    kind = "ramp_along_path"                    # sim.world.terrain.TerrainConfig fields,
     intensity_per_m2 = 2.0                      # obstacle_height_m excepted (the level)
     [evaluate.benchmark.families.boards]
     kind = "boards"
@@ -47,7 +47,7 @@ class TerrainCell:
     label: str
     family: str
     level_m: float
-    config: Any  # sim.terrain.TerrainConfig
+    config: Any  # sim.world.terrain.TerrainConfig
 
 
 @dataclass(frozen=True)
@@ -56,12 +56,12 @@ class BenchmarkSpec:
 
     levels_m: tuple[float, ...]
     flat: bool
-    families: tuple[tuple[str, Any], ...]  # (name, sim.terrain.TerrainConfig at level 0)
+    families: tuple[tuple[str, Any], ...]  # (name, sim.world.terrain.TerrainConfig at level 0)
 
 
 def parse_benchmark(table: Any, where: str = "[evaluate.benchmark]") -> BenchmarkSpec:
     """Validate a ``[benchmark]`` table; a mistake raises UserError naming the key."""
-    from sim.terrain import TerrainConfig
+    from sim.world.terrain import TerrainConfig
 
     if not isinstance(table, dict):
         raise UserError(f"{where}: expected a table")
@@ -88,7 +88,7 @@ def parse_benchmark(table: Any, where: str = "[evaluate.benchmark]") -> Benchmar
     for name, options in families.items():
         key = f"{where}.families.{name}"
         if not isinstance(options, dict):
-            raise UserError(f"{key}: expected a table of sim.terrain.TerrainConfig fields")
+            raise UserError(f"{key}: expected a table of sim.world.terrain.TerrainConfig fields")
         bad = sorted(set(options) - known)
         if bad:
             raise UserError(f"{key}: unknown key {bad[0]!r}; known: {sorted(known)}")
@@ -107,7 +107,7 @@ def parse_benchmark(table: Any, where: str = "[evaluate.benchmark]") -> Benchmar
 
 def terrain_cells(spec: BenchmarkSpec) -> list[TerrainCell]:
     """Flat (if asked), then every family at every level, in the spec's order."""
-    from sim.terrain import TerrainConfig
+    from sim.world.terrain import TerrainConfig
 
     cells = [TerrainCell("flat", "flat", 0.0, TerrainConfig(kind="flat"))] if spec.flat else []
     for family, base in spec.families:

@@ -12,7 +12,7 @@
 
 A record's terrain is its ``family`` and ``level_m`` when present, else read from its
 label (``flat`` or ``<family>@<level>``). Derived metrics missing from a record are
-computed by :func:`sim.metrics.episode_metrics`. Bootstrap seeds are a fixed function of
+computed by :func:`sim.evaluation.metrics.episode_metrics`. Bootstrap seeds are a fixed function of
 the cell (CRC-32 of its key), so a report is the same every time it is rebuilt.
 """
 
@@ -65,8 +65,9 @@ def terrain_of(record: dict) -> tuple[str, float]:
 
 
 def add_metrics(record: dict, mass_kg: float) -> dict:
-    """The record with the derived metrics of :mod:`sim.metrics` filled in where missing."""
-    from sim.metrics import episode_metrics
+    """The record with the derived metrics of :mod:`sim.evaluation.metrics` filled in where
+    missing."""
+    from sim.evaluation.metrics import episode_metrics
 
     derived = episode_metrics(record, mass_kg).as_dict()
     return {**derived, **{k: v for k, v in record.items() if v is not None or k not in derived}}
@@ -96,7 +97,7 @@ def _filter_counts(records: Sequence[dict]) -> tuple[int, int, int, int]:
 
 
 def _row(controller: str, family: str, level: float, path: str, recs: list[dict]) -> dict:
-    from sim.intervals import bootstrap_mean, wilson
+    from sim.evaluation.intervals import bootstrap_mean, wilson
 
     key = f"{controller}|{family}|{level:.4f}|{path}"
     seed = zlib.crc32(key.encode())

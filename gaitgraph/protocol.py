@@ -24,10 +24,10 @@ default:
     time_limit_s = 60.0
     replan_period_s = 1.0
     perception = "ground_truth"  # or "depth_camera"
-    [evaluate.terrain]           # the non-flat terrain (sim.terrain.TerrainConfig fields)
+    [evaluate.terrain]           # the non-flat terrain (sim.world.terrain.TerrainConfig fields)
     intensity_per_m2 = 2.0
     [evaluate.controller_options.proposed]   # options of one controller
-    top_k = 8                    # (sim.inference_controllers.InferenceController)
+    top_k = 8                    # (sim.control.inference_controllers.InferenceController)
     [[evaluate.conditions]]      # fault conditions (CONDITION_KEYS); none = no faults
     name = "weak actuators"
     torque_scale = 0.6
@@ -198,7 +198,7 @@ class PlannedEpisode:
     """One episode of an evaluation: its key, its config and its fault condition's name."""
 
     key: tuple[str, str, str, str, int]  # controller, path, terrain, condition, seed
-    config: Any  # sim.episode.EpisodeConfig
+    config: Any  # sim.episodes.rollout.EpisodeConfig
     condition: str
 
 
@@ -263,7 +263,8 @@ def _condition_changes(cond: Mapping[str, Any]) -> dict[str, float]:
 
 def _apply_condition(config, index: int, cond: Mapping[str, Any]):
     changes = _condition_changes(cond)
-    try:  # the condition keys are the fields of sim.faults.FaultConfig (EpisodeConfig.faults)
+    # the condition keys are the fields of sim.episodes.faults.FaultConfig (EpisodeConfig.faults)
+    try:
         new = dataclasses.replace(config, faults=dataclasses.replace(config.faults, **changes))
     except ValueError as exc:
         raise UserError(f"conditions[{index}] ({cond['name']}): {exc}") from None
@@ -302,7 +303,7 @@ def inference_options(name: str, backend: str, graphs: Mapping[str, Any]) -> dic
 def default_controllers() -> list[str]:
     """Every registered controller that exists now, except ``fixed`` (it needs params) and
     inference controllers whose shipped model has not been trained yet."""
-    from sim.controllers import controller_names
+    from sim.control.controllers import controller_names
     from training.models import pretrained_path
 
     def ready(name: str) -> bool:
@@ -319,7 +320,7 @@ def _as_list(value) -> list[str]:
 
 
 def load_paths(path_numbers: Sequence[str] | None, path_file: str | None):
-    from sim.paths import BUILTIN_PATHS, builtin_path, load_path_csv
+    from sim.world.paths import BUILTIN_PATHS, builtin_path, load_path_csv
 
     if path_file is not None:
         return [load_path_csv(path_file)]
@@ -336,7 +337,7 @@ def load_paths(path_numbers: Sequence[str] | None, path_file: str | None):
 
 
 def _terrain_configs(terrains: Sequence[str], overrides: Mapping[str, Any]):
-    from sim.terrain import TerrainConfig
+    from sim.world.terrain import TerrainConfig
 
     bad = [t for t in terrains if t not in TERRAINS]
     if bad or not terrains:
@@ -382,14 +383,15 @@ def episode_seed(seed: int, repeat: int) -> int:
 
 def terrain_seed(seed: int) -> int:
     """Seed of an episode's terrain: ``SeedSequence([episode seed, 1])``, the stream
-    :mod:`sim.episode` derives when a terrain has no seed (so setting it changes nothing)."""
+    :mod:`sim.episodes.rollout` derives when a terrain has no seed (so setting it changes
+    nothing)."""
     import numpy as np
 
     return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
 
 
 def _controller_options(settings: EvaluationSettings, controllers: Sequence[str]) -> dict:
-    from sim.controllers import controller_names, make_controller
+    from sim.control.controllers import controller_names, make_controller
 
     known = controller_names()
     for name in controllers:
@@ -415,7 +417,7 @@ def _controller_options(settings: EvaluationSettings, controllers: Sequence[str]
 
 
 def _episode_config(settings: EvaluationSettings, **fields: Any):
-    from sim.episode import EpisodeConfig
+    from sim.episodes.rollout import EpisodeConfig
 
     try:
         return EpisodeConfig(

@@ -4,7 +4,7 @@
   rows = controllers, columns = paths, each cell "mean crosstrack m (success %)".
 * ``table1_intervals.md`` — the same cells with their 95 % intervals: a seeded bootstrap
   interval of the mean crosstrack and the Wilson interval of the success rate
-  (:mod:`sim.intervals`), so two cells can be compared honestly.
+  (:mod:`sim.evaluation.intervals`), so two cells can be compared honestly.
 * ``paths_<terrain>.png`` — the paper's Tables III/IV: one panel per (controller, path)
   with the desired path and every executed path of the cell.
 * ``table2.md`` — the paper's Table II layout for a fault protocol: rows = conditions,
@@ -102,7 +102,7 @@ def table1_markdown(records: Sequence[dict]) -> str:
 
 
 def _interval_cell(recs: Sequence[dict], seed: int) -> str:
-    from sim.intervals import bootstrap_mean, wilson
+    from sim.evaluation.intervals import bootstrap_mean, wilson
 
     errs = [r["crosstrack_mean_m"] for r in recs]
     mean, low, high = bootstrap_mean(errs, seed=seed)
@@ -186,8 +186,8 @@ def table2_markdown(records: Sequence[dict]) -> str:
 
 def plot_cells(records: Sequence[dict], out_dir: Path, key: str = "controller") -> list[Path]:
     """One PNG per terrain: rows = ``key`` values, columns = paths (Tables III/IV)."""
-    from sim.paths import Path as SimPath
-    from sim.plots import PathPanel, plot_path_grid
+    from sim.evaluation.plots import PathPanel, plot_path_grid
+    from sim.world.paths import Path as SimPath
 
     rows_of = _ordered(r[key] for r in records)
     paths = _ordered(str(r["path"]) for r in records)
@@ -234,7 +234,7 @@ def write_report(records: Sequence[dict], out_dir: str | Path, faults: bool = Fa
     files += [out / "table1.md", out / "table1.csv", out / "table1_intervals.md"]
     if any("@" in str(r["terrain"]) for r in records):  # benchmark cells (gaitgraph.benchmark)
         from gaitgraph.benchmark_report import write_benchmark
-        from sim.robot import RobotGeometry
+        from sim.world.robot import RobotGeometry
 
         write_benchmark(records, out, RobotGeometry().total_mass_kg)
         return files + [out / n for n in ("benchmark.md", "benchmark.csv", "difficulty.png")]

@@ -4,7 +4,7 @@ The policy is :class:`training.policy.GraphPolicy` (the graph itself: exact samp
 log π and entropy by sum-product elimination); a small value network on the flattened
 observation is the baseline. One *update*:
 
-1. ``episodes_per_update`` episodes run through :class:`sim.runner.Runner` (process by
+1. ``episodes_per_update`` episodes run through :class:`sim.episodes.runner.Runner` (process by
    default, ray optional). Each task carries the graph's spec (plain data) and its
    weights as **safetensors bytes**; the worker builds the env with
    ``gymnasium.make(env_id, **variant)`` and a fresh policy from them (nothing pickled
@@ -76,14 +76,14 @@ class RLConfig:
     init            ``shipped`` (trained weights) or ``random`` (seeded networks)
     env_id          Gymnasium id of the environment (:data:`ENV_ID`)
     variants        list of ``gymnasium.make`` keyword tables (path, terrain, ...;
-                    a ``terrain`` table is a ``sim.terrain.TerrainConfig``); in TOML
+                    a ``terrain`` table is a ``sim.world.terrain.TerrainConfig``); in TOML
                     also ``paths`` × ``terrains`` (+ ``common`` keywords). Episode k
                     of update u runs ``variants[(u · episodes_per_update + k) % len]``
     fixed           parameter → value for gait parameters the graph lacks
     formulation     CPG formulation the env runs (``proposed``/``legacy``); default:
                     the preset's (fig5 → proposed, kent2021 → legacy), else the env's
     executor        ``process`` (default), ``serial`` or ``ray``; ``workers``,
-                    ``ray_address`` as :class:`sim.runner.Runner`
+                    ``ray_address`` as :class:`sim.episodes.runner.Runner`
     ppo             :class:`PPOConfig`
     ==============  ===========================================================
     """
@@ -111,7 +111,7 @@ class RLConfig:
             raise ValueError(
                 f"formulation: expected 'proposed' or 'legacy', got {self.formulation!r}"
             )
-        from sim.runner import EXECUTORS
+        from sim.episodes.runner import EXECUTORS
 
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor: {self.executor!r} is not one of {', '.join(EXECUTORS)}")
@@ -232,11 +232,12 @@ class PolicyEpisodes:
 
 def env_kwargs(variant: Any, formulation: str | None, index: int = 0) -> dict[str, Any]:
     """``gymnasium.make`` keywords of a variant: a ``terrain`` table becomes a
-    :class:`sim.terrain.TerrainConfig`; ``formulation`` is added unless the variant sets it."""
+    :class:`sim.world.terrain.TerrainConfig`; ``formulation`` is added unless the variant sets
+    it."""
     kwargs = dict(variant)
     terrain = kwargs.get("terrain")
     if isinstance(terrain, Mapping):
-        from sim.terrain import TerrainConfig
+        from sim.world.terrain import TerrainConfig
 
         # TOML and JSON give lists where TerrainConfig keeps (min, max) tuples
         table = {k: tuple(v) if isinstance(v, list) else v for k, v in terrain.items()}
@@ -266,13 +267,13 @@ def _ensure_registered(env_id: str) -> None:
             return
     if env_id == ENV_ID:
         try:
-            import sim.env  # noqa: F401 - registers gaitgraph/PathFollowing-v0
+            import sim.episodes.env  # noqa: F401 - registers gaitgraph/PathFollowing-v0
         except ModuleNotFoundError:
             pass
     if env_id not in gymnasium.registry:
         raise ValueError(
             f"env.id: {env_id!r} is not a registered Gymnasium environment "
-            "(gaitgraph/PathFollowing-v0 comes with sim.env)"
+            "(gaitgraph/PathFollowing-v0 comes with sim.episodes.env)"
         )
 
 
@@ -492,7 +493,7 @@ def _train_loop(
     import time
 
     from pgm.spec import save_graph
-    from sim.runner import Runner
+    from sim.episodes.runner import Runner
 
     checkpoint = out / "checkpoint.safetensors"
     with Runner(config.executor, config.workers, config.ray_address) as runner:

@@ -1,6 +1,6 @@
 """Score GA individuals by simulating them: :class:`training.ga.RolloutRequest` →
-:class:`sim.rollout.RolloutConfig` → the sim runner (the same `sim.world.World.run` loop
-as every episode) → Eq. 7 fitness.
+:class:`sim.episodes.rollout.RolloutConfig` → the sim runner (the same
+`sim.episodes.scene.World.run` loop as every episode) → Eq. 7 fitness.
 
 Rollout protocol (one individual under one (E, B))
 =================  =======  ====================================================
@@ -41,7 +41,7 @@ class RolloutSettings:
 
 
 def rollout_config(request: RolloutRequest, settings: RolloutSettings):
-    from sim.rollout import RolloutConfig
+    from sim.episodes.rollout import RolloutConfig
 
     return RolloutConfig(
         params=dict(request.params),
@@ -88,7 +88,7 @@ class SimEvaluator:
         ray_address: str | None = None,
         progress: Callable[[int, int], None] | None = None,
     ) -> None:
-        from sim.runner import Runner
+        from sim.episodes.runner import Runner
 
         self.settings = settings
         self.progress = progress

@@ -59,10 +59,10 @@ def demo(controller, path_number, terrain, seed, out_dir, gif, backend, as_json)
     import time
 
     from gaitgraph.protocol import inference_options
-    from sim.episode import EpisodeConfig, run_episode
-    from sim.paths import builtin_path
-    from sim.plots import plot_paths
-    from sim.terrain import TerrainConfig
+    from sim.episodes.rollout import EpisodeConfig, run_episode
+    from sim.evaluation.plots import plot_paths
+    from sim.world.paths import builtin_path
+    from sim.world.terrain import TerrainConfig
 
     path = builtin_path(path_number)
     terrain_config = (
@@ -100,7 +100,7 @@ def demo(controller, path_number, terrain, seed, out_dir, gif, backend, as_json)
         "plot": str(plot_file),
     }
     if gif:
-        from sim.render import render_episode
+        from sim.episodes.render import render_episode
 
         gif_file = out / f"demo_{controller}_path{path_number}_{terrain}.gif"
         render_episode(config, gif_file)

@@ -102,7 +102,7 @@ def _progress(total: int, label: str):
     multiple=True,
     metavar="CONTROLLER.KEY=VALUE",
     help="An option of one controller, e.g. proposed.top_k=8 or proposed.time_weight=0 "
-    "(repeatable; VALUE is read as JSON). See sim.inference_controllers for the options.",
+    "(repeatable; VALUE is read as JSON). See sim.control.inference_controllers for the options.",
 )
 @click.option(
     "--executor",
@@ -140,7 +140,7 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     settings in an [evaluate] table (keys: controllers, paths, path_file, terrains,
     repeats, seed, backend, executor, ray_address, workers, time_limit_s,
     replan_period_s, perception, lookahead_m, control_period_steps, an
-    [evaluate.terrain] table of sim.terrain.TerrainConfig fields for the non-flat
+    [evaluate.terrain] table of sim.world.terrain.TerrainConfig fields for the non-flat
     terrain, [evaluate.controller_options.NAME] tables and [[evaluate.conditions]]);
     options win. Unknown keys are refused.
     """
@@ -187,7 +187,7 @@ def _run_into_store(settings, todo: list, store, add_out: bool, planned: int) ->
     On SIGINT/SIGTERM: kill the workers, print how many episodes are saved and the
     command that resumes, and exit 130/143.
     """
-    from sim.runner import RunFailure, Runner
+    from sim.episodes.runner import RunFailure, Runner
 
     failed = 0
     configs = [ep.config for ep in todo]
@@ -280,7 +280,7 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
            height, out_file, as_json) -> None:  # fmt: skip
     """Render one episode to a GIF/MP4 (headless TinyRenderer)."""
     from gaitgraph.protocol import EvaluationSettings, plan_episodes
-    from sim.render import RenderSettings, render_episode
+    from sim.episodes.render import RenderSettings, render_episode
 
     paths = _split(path_text)
     if path_file is None and (not paths or len(paths) != 1):
@@ -331,8 +331,8 @@ def plot_paths(results, path_text, path_file, controller, terrain, out_file, as_
     import numpy as np
 
     from gaitgraph.protocol import load_paths
-    from sim.paths import Path
-    from sim.plots import plot_paths as draw
+    from sim.evaluation.plots import plot_paths as draw
+    from sim.world.paths import Path
 
     records = []
     if results is not None:

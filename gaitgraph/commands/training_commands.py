@@ -262,7 +262,7 @@ def train_ga(
     bar.close()
     wall = time.perf_counter() - started
     rows = mapping_rows(result)
-    from sim.client import SimSettings
+    from sim.world.client import SimSettings
 
     provenance = {
         "command": "gaitgraph train ga",

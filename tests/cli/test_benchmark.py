@@ -17,11 +17,11 @@ import tomllib
 from gaitgraph.benchmark import parse_benchmark, terrain_cells
 from gaitgraph.benchmark_report import add_metrics, benchmark_rows, terrain_of
 from gaitgraph.errors import UserError
-from sim.client import make_client
-from sim.intervals import wilson
-from sim.paths import builtin_path
-from sim.robot import RobotGeometry
-from sim.terrain import make_terrain
+from sim.evaluation.intervals import wilson
+from sim.world.client import make_client
+from sim.world.paths import builtin_path
+from sim.world.robot import RobotGeometry
+from sim.world.terrain import make_terrain
 
 ROOT = Path(__file__).resolve().parents[2]
 MASS = RobotGeometry().total_mass_kg

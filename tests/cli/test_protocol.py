@@ -17,7 +17,7 @@ from gaitgraph.protocol import (
     result_settings,
     settings_hash,
 )
-from sim.terrain import make_terrain
+from sim.world.terrain import make_terrain
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.toml"))
 

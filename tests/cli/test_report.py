@@ -54,7 +54,7 @@ def test_table1_has_the_paper_layout():
 
 def test_table1_intervals_are_wilson_and_a_seeded_bootstrap():
     from gaitgraph.report import table1_intervals_markdown
-    from sim.intervals import wilson
+    from sim.evaluation.intervals import wilson
 
     recs = [_rec("proposed", "1", "flat", e, s) for e, s in ((0.1, True), (0.3, False))] * 5
     md = table1_intervals_markdown(recs)

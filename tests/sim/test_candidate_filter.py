@@ -17,10 +17,10 @@ import pytest
 from cpg import CPG, CPGConfig, GaitParams, convergence_times
 from pgm.infer import infer
 from pgm.spec import load_graph
-from sim.controllers import Observation, Plan
-from sim.episode import EpisodeConfig, run_episode
-from sim.inference_controllers import InferenceController
-from sim.paths import builtin_path
+from sim.control.controllers import Observation, Plan
+from sim.control.inference_controllers import InferenceController
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.paths import builtin_path
 from training.models import pretrained_path
 
 TOP_K = 8

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from cpg import CPG, GaitParams
-from sim.client import SimSettings, make_client
-from sim.gait import GaitDriver
-from sim.kinematics import LegKinematics
-from sim.robot import load_robot
-from sim.terrain import TerrainConfig, make_terrain
+from sim.control.gait import GaitDriver
+from sim.world.client import SimSettings, make_client
+from sim.world.kinematics import LegKinematics
+from sim.world.robot import load_robot
+from sim.world.terrain import TerrainConfig, make_terrain
 
 
 def _max_penetration_m(terrain: TerrainConfig, seconds: float) -> tuple[float, float]:

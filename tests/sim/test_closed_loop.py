@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.episode import EpisodeConfig, run_episode
-from sim.paths import Path
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.paths import Path
 from training.models import pretrained_path
 
 CONTROLLERS = ("baseline", "kent2021", "proposed")

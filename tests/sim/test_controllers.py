@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cpg import GaitParams
-from sim.controllers import (
+from sim.control.controllers import (
     BaselineController,
     FixedController,
     Observation,

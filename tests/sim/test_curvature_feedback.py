@@ -1,4 +1,4 @@
-"""The curvature feedback of the inference controllers (sim.curvature_feedback)."""
+"""The curvature feedback of the inference controllers (sim.control.curvature_feedback)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sim.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
+from sim.control.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
 
 
 def _arc_pose(curvature: float, distance: float) -> tuple[float, float, float]:

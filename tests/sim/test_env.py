@@ -11,12 +11,12 @@ import pytest
 
 import sim  # noqa: F401 - registers gaitgraph/PathFollowing-v0
 from cpg import GaitParams
-from sim.controllers import Plan
-from sim.env import ENV_ID, EnvConfig, PathFollowingEnv
-from sim.faults import ControlLatencyWrapper
-from sim.paths import Path
-from sim.rollout import EpisodeConfig, run_episode
-from sim.runner import run_many
+from sim.control.controllers import Plan
+from sim.episodes.env import ENV_ID, EnvConfig, PathFollowingEnv
+from sim.episodes.faults import ControlLatencyWrapper
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.episodes.runner import run_many
+from sim.world.paths import Path
 
 _LINE = Path("line", np.array([[0.0, 0.0], [6.0, 0.0]]))
 _TRIPOD = GaitParams.for_gait("tripod", a1=0.125, a2=0.125, b=0.2, h=0.2)
@@ -244,7 +244,7 @@ class _CountingPerception:
     frame_period_s = 0.1
 
     def __init__(self, obstacles) -> None:
-        from sim.perception import GroundTruthPerception
+        from sim.world.perception import GroundTruthPerception
 
         self.truth = GroundTruthPerception(obstacles)
         self.seeds: list[int] = []

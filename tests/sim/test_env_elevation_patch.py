@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from cpg import GaitParams
-from sim.env import UNSEEN_HEIGHT_M, EnvConfig, PathFollowingEnv, elevation_patch
-from sim.paths import Path
-from sim.perception import GroundTruthPerception
-from sim.terrain import TerrainConfig
+from sim.episodes.env import UNSEEN_HEIGHT_M, EnvConfig, PathFollowingEnv, elevation_patch
+from sim.world.paths import Path
+from sim.world.perception import GroundTruthPerception
+from sim.world.terrain import TerrainConfig
 
 _LINE = Path("line", np.array([[0.0, 0.0], [6.0, 0.0]]))
 _TRIPOD = GaitParams.for_gait("tripod", a1=0.125, a2=0.125, b=0.2, h=0.2)

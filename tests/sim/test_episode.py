@@ -6,17 +6,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.episode import EpisodeConfig, run_episode
-from sim.faults import FaultConfig
-from sim.paths import Path, builtin_path
-from sim.terrain import TerrainConfig
+from sim.episodes.faults import FaultConfig
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.paths import Path, builtin_path
+from sim.world.terrain import TerrainConfig
 
 _SPEC_KEYS = {
     "controller", "path", "terrain", "seed", "success", "failure_reason",
     "crosstrack_mean_m", "path_xy", "trajectory", "replans",
 }  # fmt: skip
 _SPEC_KEYS |= {"energy_J", "chassis_contact_fraction", "distance_m"}
-_SPEC_KEYS |= {"time_to_goal_s", "mean_speed_mps", "cost_of_transport"}  # sim.metrics
+_SPEC_KEYS |= {"time_to_goal_s", "mean_speed_mps", "cost_of_transport"}  # sim.evaluation.metrics
 _REPLAN_KEYS = {
     "t", "E", "E_true", "B", "params", "T_P", "candidates", "survivors",
     "energy_J", "chassis_contact_fraction", "distance_m",

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cpg import GaitParams
-from sim.env import PathFollowingEnv
-from sim.faults import (
+from sim.episodes.env import PathFollowingEnv
+from sim.episodes.faults import (
     ControlLatencyWrapper,
     EncoderDriftWrapper,
     FaultConfig,
@@ -15,8 +15,8 @@ from sim.faults import (
     PerceptionNoiseWrapper,
     WeakActuatorsWrapper,
 )
-from sim.paths import Path
-from sim.world import derived_seed
+from sim.episodes.scene import derived_seed
+from sim.world.paths import Path
 
 _LINE = Path("line", np.array([[0.0, 0.0], [6.0, 0.0]]))
 _SLOW = GaitParams.for_gait("tripod", a1=0.1, a2=0.1, b=0.2, h=0.2)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cpg import GaitParams
-from sim.episode import RolloutConfig, run_rollout
+from sim.episodes.rollout import RolloutConfig, run_rollout
 
 
 def _tripod(**kw) -> GaitParams:
@@ -71,8 +71,8 @@ def test_coarser_control_keeps_cpg_time_in_step_with_physics(k):
 @pytest.mark.parametrize("formulation", ["proposed", "legacy"])
 def test_compiled_control_step_equals_cpg_advance_then_ik(formulation):
     from cpg import CPG, GaitParams
-    from sim.control_step import ControlKernel
-    from sim.kinematics import LegKinematics
+    from sim.control.control_step import ControlKernel
+    from sim.world.kinematics import LegKinematics
 
     params = GaitParams.for_gait("ripple", d=8.0, a1=0.1, a2=0.15, b=0.1, h=0.16)
     start = np.random.default_rng(0).uniform(-0.1, 0.1, (6, 2))
@@ -121,8 +121,8 @@ def _keyword_call_steps(driver, steps: int) -> tuple[int, int, float]:
     ids=["legs-cross", "chassis-low"],
 )  # fmt: skip
 def test_positional_pybullet_calls_of_the_loop_equal_the_keyword_calls(params):
-    from sim.terrain import make_terrain
-    from sim.world import World
+    from sim.episodes.scene import World
+    from sim.world.terrain import make_terrain
 
     terrain = make_terrain(RolloutConfig(params=params, obstacle_height_m=0.1).terrain_config())
     outcomes = []

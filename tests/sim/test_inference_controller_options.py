@@ -13,8 +13,8 @@ from cpg import GaitParams
 from pgm import FactorGraph, SpecError, TabularFactor, Variable
 from pgm.infer import infer
 from pgm.spec import load_graph
-from sim.controllers import Observation, Plan, make_controller
-from sim.inference_controllers import InferenceController
+from sim.control.controllers import Observation, Plan, make_controller
+from sim.control.inference_controllers import InferenceController
 from training.models import pretrained_path
 
 FAR_STATE = np.full((6, 2), 1e-3)

@@ -11,9 +11,9 @@ import pytest
 from cpg import DEFAULT_DOMAINS, CPGConfig, GaitParams, convergence_times
 from pgm.presets import fig5_graph, kent2021_graph
 from pgm.spec import save_graph
-from sim.controllers import Observation, make_controller
-from sim.episode import EpisodeConfig, run_episode
-from sim.paths import builtin_path
+from sim.control.controllers import Observation, make_controller
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.paths import builtin_path
 
 DOMAINS = {k: list(v) for k, v in DEFAULT_DOMAINS.items()}
 

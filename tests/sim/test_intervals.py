@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.intervals import bootstrap_mean, wilson
+from sim.evaluation.intervals import bootstrap_mean, wilson
 
 Z = 1.959963984540054  # Φ⁻¹(0.975)
 

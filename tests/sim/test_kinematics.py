@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from cpg import DEFAULT_DOMAINS, foot_targets
-from sim.kinematics import LegKinematics
-from sim.robot import RobotGeometry
+from sim.world.kinematics import LegKinematics
+from sim.world.robot import RobotGeometry
 
 
 def _workspace_samples(kin: LegKinematics, n: int, seed: int) -> np.ndarray:

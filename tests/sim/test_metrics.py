@@ -5,8 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from sim.metrics import GRAVITY_MPS2, distance_walked_m, episode_metrics, mechanical_work_j
-from sim.robot import RobotGeometry
+from sim.evaluation.metrics import (
+    GRAVITY_MPS2,
+    distance_walked_m,
+    episode_metrics,
+    mechanical_work_j,
+)
+from sim.world.robot import RobotGeometry
 
 MASS = RobotGeometry().total_mass_kg
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.paths import (
+from sim.world.paths import (
     BUILTIN_PATHS,
     Path,
     PathFileError,

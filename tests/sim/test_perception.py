@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from sim.client import make_client
-from sim.elevation_map import ElevationMap, ElevationMapConfig
-from sim.env import PathFollowingEnv
-from sim.episode import EpisodeConfig, run_episode
-from sim.faults import DepthNoiseWrapper, FaultConfig
-from sim.kinematics import LegKinematics
-from sim.paths import Path
-from sim.perception import (
+from sim.episodes.env import PathFollowingEnv
+from sim.episodes.faults import DepthNoiseWrapper, FaultConfig
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.client import make_client
+from sim.world.elevation_map import ElevationMap, ElevationMapConfig
+from sim.world.kinematics import LegKinematics
+from sim.world.paths import Path
+from sim.world.perception import (
     CameraConfig,
     DepthCameraPerception,
     GroundTruthPerception,
@@ -20,8 +20,8 @@ from sim.perception import (
     e_from_heights,
     region_cells,
 )
-from sim.robot import load_robot
-from sim.terrain import TerrainConfig, make_terrain
+from sim.world.robot import load_robot
+from sim.world.terrain import TerrainConfig, make_terrain
 
 # Poses (x, y, yaw) and body heights the camera is checked at.
 POSES = [(0.0, 0.0, 0.0), (0.4, -0.3, 0.7), (-0.5, 0.6, -2.4)]

@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from sim.paths import BUILTIN_PATHS, builtin_path
-from sim.plots import PathPanel, plot_path_grid, plot_paths
+from sim.evaluation.plots import PathPanel, plot_path_grid, plot_paths
+from sim.world.paths import BUILTIN_PATHS, builtin_path
 
 
 def offset_trajectory(path, offset_m: float) -> np.ndarray:
@@ -39,8 +39,8 @@ def test_plot_does_not_import_pyplot_or_switch_backend(tmp_path):
     # In a fresh interpreter: plotting leaves pyplot unimported and the backend unchosen.
     code = (
         "import sys, matplotlib\n"
-        "from sim.paths import builtin_path\n"
-        "from sim.plots import plot_paths\n"
+        "from sim.world.paths import builtin_path\n"
+        "from sim.evaluation.plots import plot_paths\n"
         f"plot_paths(builtin_path(1), [], {str(tmp_path / 'x.png')!r})\n"
         "print('matplotlib.pyplot' in sys.modules, matplotlib.rcParams._get_backend_or_none())\n"
     )
@@ -55,7 +55,7 @@ def test_equal_aspect_keeps_shapes(tmp_path):
     # A 2.5 m arc must look round: the axes' data aspect is 1.
     from matplotlib.figure import Figure
 
-    from sim.plots import draw_paths
+    from sim.evaluation.plots import draw_paths
 
     fig = Figure()
     ax = fig.add_subplot()

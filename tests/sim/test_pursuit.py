@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sim.paths import BUILTIN_PATHS, Path, builtin_path, crosstrack_samples, reached_end
-from sim.pursuit import PurePursuit, PurePursuitConfig, pure_pursuit_curvature
+from sim.control.pursuit import PurePursuit, PurePursuitConfig, pure_pursuit_curvature
+from sim.world.paths import BUILTIN_PATHS, Path, builtin_path, crosstrack_samples, reached_end
 
 
 def straight_path(length_m: float = 10.0) -> Path:

@@ -4,9 +4,9 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from sim.episode import EpisodeConfig, run_episode
-from sim.paths import builtin_path
-from sim.render import RenderSettings, mp4_available, render_episode
+from sim.episodes.render import RenderSettings, mp4_available, render_episode
+from sim.episodes.rollout import EpisodeConfig, run_episode
+from sim.world.paths import builtin_path
 
 _CONFIG = EpisodeConfig(path=builtin_path(1), time_limit_s=1.0, seed=2)
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sim.client import SimSettings, make_client
-from sim.kinematics import LegKinematics
-from sim.robot import HEBI_LEG_OF, LEG_NAMES, RobotGeometry, load_robot, urdf_text
+from sim.world.client import SimSettings, make_client
+from sim.world.kinematics import LegKinematics
+from sim.world.robot import HEBI_LEG_OF, LEG_NAMES, RobotGeometry, load_robot, urdf_text
 
 
 @pytest.fixture()

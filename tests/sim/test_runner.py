@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from cpg import GaitParams
-from sim.episode import EpisodeConfig, RolloutConfig
-from sim.paths import builtin_path
-from sim.runner import RunFailure, Runner, run_many, simulate
-from sim.terrain import TerrainConfig
+from sim.episodes.rollout import EpisodeConfig, RolloutConfig
+from sim.episodes.runner import RunFailure, Runner, run_many, simulate
+from sim.world.paths import builtin_path
+from sim.world.terrain import TerrainConfig
 
 
 def _configs():

@@ -6,9 +6,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sim.client import SimSettings, make_client
-from sim.paths import builtin_path
-from sim.terrain import TerrainConfig, make_terrain
+from sim.world.client import SimSettings, make_client
+from sim.world.paths import builtin_path
+from sim.world.terrain import TerrainConfig, make_terrain
 
 _PATH = SimpleNamespace(xy=np.array([[0.0, 0.0], [4.0, 0.0], [7.0, 3.0]]))
 

@@ -260,7 +260,7 @@ def test_shipped_config_trains_on_the_benchmark_terrain():
     from pathlib import Path
 
     from gaitgraph.commands.rl_command import read_rl_config
-    from sim.terrain import TerrainConfig
+    from sim.world.terrain import TerrainConfig
     from training.rl import env_kwargs
 
     config = RLConfig.from_dict(
@@ -290,7 +290,7 @@ def _env_config(**kw) -> RLConfig:
 
 
 def test_fine_tune_in_the_path_following_env(tmp_path):
-    from sim.inference_controllers import make_proposed
+    from sim.control.inference_controllers import make_proposed
     from training.models import load_pretrained
 
     summary = train_rl(_env_config(), tmp_path)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.paths import Path
+from sim.world.paths import Path
 
 __all__ = ["PathPanel", "draw_paths", "plot_path_grid", "plot_paths"]
 

@@ -29,7 +29,7 @@ context range       E and |B| are clipped to the range the graph was trained on
                     (``context_range``, default E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m):
                     the networks are not trusted to extrapolate
 curvature feedback  B is corrected by the curvature the robot walked since the last
-                    replan before the graph is asked (:mod:`sim.curvature_feedback`,
+                    replan before the graph is asked (:mod:`sim.control.curvature_feedback`,
                     gain 0.5; ``curvature_gain = 0`` feeds pure pursuit's B directly,
                     as the paper does); both controllers use it, so Table I compares
                     the paper's two designs with the same loop
@@ -53,8 +53,8 @@ from typing import Any
 
 import numpy as np
 
-from sim.controllers import Observation, Plan
-from sim.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
+from sim.control.controllers import Observation, Plan
+from sim.control.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
 
 __all__ = ["InferenceController", "make_kent2021", "make_proposed"]
 

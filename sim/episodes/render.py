@@ -3,7 +3,7 @@
 Frames come from PyBullet's TinyRenderer (``ER_TINY_RENDERER``, works in DIRECT mode)
 through a chase camera: it looks at the robot's base from ``distance_m`` behind and
 above, along the robot's heading smoothed over the frames (so the picture does not swing
-with every step). The episode is run by :func:`sim.episode.run_episode` with a frame
+with every step). The episode is run by :func:`sim.episodes.rollout.run_episode` with a frame
 callback, so the rendered walk is the same run as an un-rendered one with the same config.
 """
 
@@ -97,10 +97,10 @@ def render_episode(
     config, out_file: str | os.PathLike, settings: RenderSettings = RenderSettings()
 ):
     """Run ``config`` (an EpisodeConfig), write its frames to ``out_file`` (.gif or .mp4)
-    and return the :class:`sim.episode.EpisodeResult`."""
+    and return the :class:`sim.episodes.rollout.EpisodeResult`."""
     import imageio.v2 as imageio
 
-    from sim.episode import run_episode
+    from sim.episodes.rollout import run_episode
 
     out = os.fspath(out_file)
     suffix = os.path.splitext(out)[1].lower()

@@ -4,7 +4,7 @@ Every step :meth:`GaitDriver.step` advances the CPG by one physics step, turns t
 oscillator state into foot targets in the body frame (``cpg.foot_targets``'s rule:
 ``(nominal_x + x, nominal_y, -h + max(y, 0))``), solves the leg IK, sends the joint
 targets to PyBullet's position motors (torque-limited to the HEBI-like limits of
-:class:`sim.robot.RobotGeometry`), steps the physics and accounts the contacts:
+:class:`sim.world.robot.RobotGeometry`), steps the physics and accounts the contacts:
 
 =========================  ====================================================
 counter                    meaning
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.kinematics import LegKinematics, oscillators_to_joints
-from sim.robot import RobotModel
+from sim.world.kinematics import LegKinematics, oscillators_to_joints
+from sim.world.robot import RobotModel
 
 __all__ = ["ContactStats", "GaitDriver", "MotorSettings"]
 
@@ -83,7 +83,7 @@ class ContactStats:
 
 class GaitDriver:
     """Drives one robot in one client from a :class:`cpg.CPG` (its state is advanced in
-    place by the compiled :class:`sim.control_step.ControlKernel`)."""
+    place by the compiled :class:`sim.control.control_step.ControlKernel`)."""
 
     def __init__(
         self,
@@ -123,7 +123,7 @@ class GaitDriver:
         self._joint_states = pybullet.getJointStates
         self._step_simulation = pybullet.stepSimulation
         self._physics_dt = float(client.getPhysicsEngineParameters()["fixedTimeStep"])
-        from sim.control_step import ControlKernel
+        from sim.control.control_step import ControlKernel
 
         self._kernel = ControlKernel(kinematics, self.dt)
         self.command_log: list | None = None  # if a list: every step's (18,) targets (benchmarks)

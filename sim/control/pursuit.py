@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.paths import Path, _project_points
+from sim.world.paths import Path, _project_points
 
 __all__ = ["PurePursuit", "PurePursuitConfig", "pure_pursuit_curvature"]
 

@@ -1,4 +1,4 @@
-"""One decision period of :class:`sim.env.PathFollowingEnv`: record, act, run, reward.
+"""One decision period of :class:`sim.episodes.env.PathFollowingEnv`: record, act, run, reward.
 
 Kept apart from the env class so each piece stays short; nothing here is public API
 beyond what ``PathFollowingEnv.step`` returns.

@@ -1,4 +1,4 @@
-"""Faults (the paper's Table II) as hooks composed onto :class:`sim.env.PathFollowingEnv`.
+"""Faults (the paper's Table II) as hooks composed onto :class:`sim.episodes.env.PathFollowingEnv`.
 
 Each fault is a small object with some of the hook methods below; the env calls every
 installed fault's hooks (all default to "no change"), so faults compose freely:
@@ -34,7 +34,7 @@ from dataclasses import dataclass, fields
 import gymnasium
 import numpy as np
 
-from sim.world import derived_seed
+from sim.episodes.scene import derived_seed
 
 __all__ = [
     "FAULT_KEYS",
@@ -179,11 +179,11 @@ class _FaultWrapper(gymnasium.Wrapper):
     """Installs one fault's hooks into the PathFollowingEnv it wraps."""
 
     def __init__(self, env, fault: Fault) -> None:
-        from sim.env import PathFollowingEnv
+        from sim.episodes.env import PathFollowingEnv
 
         if not isinstance(getattr(env, "unwrapped", None), PathFollowingEnv):
             raise ValueError(
-                f"env: {type(self).__name__} wraps a sim.env.PathFollowingEnv, "
+                f"env: {type(self).__name__} wraps a sim.episodes.env.PathFollowingEnv, "
                 f"got {type(env).__name__}"
             )
         super().__init__(env)

@@ -1,5 +1,5 @@
 """The per-physics-step control as one compiled call: CPG advance -> foot targets -> IK
--> joint offsets (encoder drift), for :class:`sim.gait.GaitDriver`.
+-> joint offsets (encoder drift), for :class:`sim.control.gait.GaitDriver`.
 
 ``CPG.advance`` and ``LegKinematics.oscillators_to_joints`` each pay a few microseconds
 of Python argument handling per call, which at 240 Hz is a measurable share of a
@@ -21,7 +21,7 @@ import numpy as np
 # here from compiled code, which cannot go through their Python wrappers
 from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD
 from cpg.stepper import _advance, phase_tables
-from sim.kinematics import _oscillators_to_joints
+from sim.world.kinematics import _oscillators_to_joints
 
 __all__ = ["ControlKernel"]
 
@@ -93,7 +93,7 @@ class ControlKernel:
         """(compiled step, packed arguments) for ``cpg``: ``step(z, packed, offsets, out)``
         advances the (6, 2) state z in place, writes the (18,) targets (rad) into out and
         returns False if the CPG diverged; :meth:`step` with the bookkeeping left out (the
-        caller keeps ``cpg.time_s``; :meth:`sim.gait.GaitDriver.run` does)."""
+        caller keeps ``cpg.time_s``; :meth:`sim.control.gait.GaitDriver.run` does)."""
         if cpg is not self._cpg or cpg.params is not self._params:
             self.bind(cpg)
         return _control, self._packed

@@ -93,7 +93,7 @@ def episode_metrics(
     """The metrics of one ``episodes.jsonl`` record (a mapping with ``trajectory`` and
     ``success``; ``energy_J`` and ``chassis_contact_fraction`` when recorded).
 
-    ``mass_kg``: the robot's total mass (``sim.robot.RobotGeometry().total_mass_kg``).
+    ``mass_kg``: the robot's total mass (``sim.world.robot.RobotGeometry().total_mass_kg``).
     """
     if not (isinstance(mass_kg, (int, float)) and math.isfinite(mass_kg) and mass_kg > 0):
         raise ValueError(f"mass_kg: expected a positive finite number, got {mass_kg!r}")

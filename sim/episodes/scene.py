@@ -8,8 +8,8 @@ as a freshly connected one (tested in tests/sim/test_env.py).
 :meth:`World.run` is *the* loop: it advances the physics to the next event (a record tick
 at ``trajectory_rate_hz``, a scheduled parameter switch, the end of the chunk) and calls
 ``on_tick(step)`` at each record tick; ``on_tick`` returns a reason to stop (a string) or
-None. The path-following env (:mod:`sim.env`) and the GA's fixed-parameter rollouts
-(:mod:`sim.rollout`) both run through it.
+None. The path-following env (:mod:`sim.episodes.env`) and the GA's fixed-parameter rollouts
+(:mod:`sim.episodes.rollout`) both run through it.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sim.client import SimSettings, make_client
-from sim.gait import GaitDriver, MotorSettings
-from sim.kinematics import LegKinematics
-from sim.robot import RobotGeometry, load_robot
+from sim.control.gait import GaitDriver, MotorSettings
+from sim.world.client import SimSettings, make_client
+from sim.world.kinematics import LegKinematics
+from sim.world.robot import RobotGeometry, load_robot
 
 __all__ = ["SETTLE_S", "TIP_LIMIT_RAD", "World", "derived_seed", "tipped"]
 
@@ -73,7 +73,8 @@ class World:
         self.command_log: list | None = None  # handed to every driver (benchmarks/bench_sim.py)
 
     def rebuild(self, terrain) -> None:
-        """Empty the client and build ``terrain`` (a :class:`sim.terrain.Terrain`) and the robot."""
+        """Empty the client and build ``terrain`` (a :class:`sim.world.terrain.Terrain`) and the
+        robot."""
         c = self.client
         if not self._fresh:
             c.resetSimulation()

@@ -6,7 +6,7 @@ the period (terminations checked at the record rate, 20 Hz), and the observation
 next decision comes back. Spaces, reward, terminations and info: docs/env.md.
 
 Action: ``MultiDiscrete`` indices into :data:`cpg.DEFAULT_DOMAINS` in the order
-d, k2..k6, a1, a2, b, h. ``step`` also takes a :class:`sim.controllers.Plan` or a
+d, k2..k6, a1, a2, b, h. ``step`` also takes a :class:`sim.control.controllers.Plan` or a
 :class:`cpg.GaitParams` directly (the built-in controllers' parameters need not lie on
 the grid, and a Plan may switch the CPG formulation).
 
@@ -30,7 +30,7 @@ elevation_patch   (n*n,)   only with ``elevation_patch_cells = n`` > 0: the perc
                            ``elevation_patch_cell_m``); -1 where the perception has not seen
 ================  =======  ===============================================================
 
-The ``Controller`` protocol's richer :class:`sim.controllers.Observation` (pose, raw CPG
+The ``Controller`` protocol's richer :class:`sim.control.controllers.Observation` (pose, raw CPG
 state, GaitParams) is :meth:`PathFollowingEnv.controller_observation`.
 """
 
@@ -45,11 +45,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from sim.client import SimSettings
-from sim.gait import MotorSettings
-from sim.robot import RobotGeometry
-from sim.terrain import TerrainConfig
-from sim.world import World, derived_seed, tipped
+from sim.control.gait import MotorSettings
+from sim.episodes.scene import World, derived_seed, tipped
+from sim.world.client import SimSettings
+from sim.world.robot import RobotGeometry
+from sim.world.terrain import TerrainConfig
 
 __all__ = [
     "ENV_ID",
@@ -83,8 +83,8 @@ def _check_positive(name: str, value: float) -> None:
 
 
 def resolve_path(path: Any):
-    """A :class:`sim.paths.Path` from a Path, a built-in number (1-3) or a CSV file name."""
-    from sim.paths import Path, builtin_path, load_path_csv
+    """A :class:`sim.world.paths.Path` from a Path, a built-in number (1-3) or a CSV file name."""
+    from sim.world.paths import Path, builtin_path, load_path_csv
 
     if isinstance(path, Path):
         return path
@@ -98,7 +98,7 @@ def resolve_path(path: Any):
         if not os.path.isfile(path):
             raise ValueError(f"path: expected 1, 2, 3 or a CSV file, no such file {path!r}")
         return load_path_csv(path)
-    raise ValueError(f"path: expected a sim.paths.Path, 1, 2, 3 or a CSV file, got {path!r}")
+    raise ValueError(f"path: expected a sim.world.paths.Path, 1, 2, 3 or a CSV file, got {path!r}")
 
 
 def resolve_terrain(terrain: Any) -> TerrainConfig:
@@ -240,7 +240,7 @@ class PathFollowingEnv(gymnasium.Env):
     Build it from an :class:`EnvConfig` (``config=``) or from its fields as keywords
     (``PathFollowingEnv(path=1, terrain="nonflat")``, what ``gymnasium.make`` passes).
     ``perception_factory(terrain, seed)`` (optional) builds the episode's perception
-    instead of ``config.perception`` (any :class:`sim.perception.Perception`).
+    instead of ``config.perception`` (any :class:`sim.world.perception.Perception`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -300,7 +300,7 @@ class PathFollowingEnv(gymnasium.Env):
 
     # -- composition -------------------------------------------------------------------
     def add_fault(self, fault) -> None:
-        """Install a fault's hooks (:mod:`sim.faults`); they act from the next reset on."""
+        """Install a fault's hooks (:mod:`sim.episodes.faults`); they act from the next reset on."""
         self.faults.append(fault)
 
     # -- reset -------------------------------------------------------------------------
@@ -310,7 +310,7 @@ class PathFollowingEnv(gymnasium.Env):
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
-        from sim.terrain import make_terrain
+        from sim.world.terrain import make_terrain
 
         cfg = self.config
         terrain_cfg = cfg.terrain
@@ -341,8 +341,8 @@ class PathFollowingEnv(gymnasium.Env):
         return self._observation(), self._context_info()
 
     def _make_sensors(self, terrain, seed: int) -> None:
-        from sim import perception
-        from sim.pursuit import PurePursuit, PurePursuitConfig
+        from sim.control.pursuit import PurePursuit, PurePursuitConfig
+        from sim.world import perception
 
         cfg = self.config
         pursuit_cfg = PurePursuitConfig()
@@ -439,8 +439,8 @@ class PathFollowingEnv(gymnasium.Env):
         return obs
 
     def controller_observation(self):
-        """The :class:`sim.controllers.Observation` of the next decision."""
-        from sim.controllers import Observation
+        """The :class:`sim.control.controllers.Observation` of the next decision."""
+        from sim.control.controllers import Observation
 
         ctx, ep, cpg = self._ep.context, self._ep, self.world.driver.cpg
         state = cpg.state if ep.started else None
@@ -457,7 +457,7 @@ class PathFollowingEnv(gymnasium.Env):
     # -- step --------------------------------------------------------------------------
     def step(self, action):
         """Run one decision period under ``action`` (indices, a Plan or GaitParams)."""
-        from sim.env_step import run_decision
+        from sim.episodes.env_step import run_decision
 
         if self._ep is None:
             raise ValueError("step: call reset() before step()")
@@ -467,7 +467,7 @@ class PathFollowingEnv(gymnasium.Env):
 
     def _as_plan(self, action):
         from cpg import PARAM_NAMES, GaitParams
-        from sim.controllers import Plan
+        from sim.control.controllers import Plan
 
         if isinstance(action, Plan):
             if not isinstance(action.params, GaitParams):
@@ -518,7 +518,8 @@ class PathFollowingEnv(gymnasium.Env):
         if tipped(rpy):
             return "tipped_over"
         end = self._path_end
-        if math.hypot(x - end[0], y - end[1]) <= cfg.goal_tolerance_m:  # sim.paths.reached_end
+        # sim.world.paths.reached_end
+        if math.hypot(x - end[0], y - end[1]) <= cfg.goal_tolerance_m:
             return "success"
         rows, n = ep.rows, self._stuck_rows
         if len(rows) > n:
@@ -567,4 +568,4 @@ def _call_if_present(obj, name: str, *args):
 def register() -> None:
     """Register :data:`ENV_ID` with Gymnasium (idempotent; ``import sim`` calls it)."""
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="sim.env:PathFollowingEnv")
+        gymnasium.register(id=ENV_ID, entry_point="sim.episodes.env:PathFollowingEnv")

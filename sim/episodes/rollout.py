@@ -1,5 +1,5 @@
-"""Episodes (a controller follows a path in :class:`sim.env.PathFollowingEnv`) and
-rollouts (fixed parameters, no path: the GA's unit), both through :class:`sim.world.World`.
+"""Episodes (a controller follows a path in :class:`sim.episodes.env.PathFollowingEnv`) and
+rollouts (fixed parameters, no path: the GA's unit), both through :class:`sim.episodes.scene.World`.
 
 ``run_episode(EpisodeConfig) -> EpisodeResult`` and ``run_rollout(RolloutConfig) ->
 RolloutResult`` build a world, run and close it, so a result depends only on its config
@@ -23,14 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from sim.client import SimSettings
-from sim.env import EnvConfig, PathFollowingEnv
-from sim.faults import FaultConfig
-from sim.gait import MotorSettings
-from sim.metrics import episode_metrics
-from sim.robot import RobotGeometry
-from sim.terrain import TerrainConfig
-from sim.world import World, derived_seed, tipped
+from sim.control.gait import MotorSettings
+from sim.episodes.env import EnvConfig, PathFollowingEnv
+from sim.episodes.faults import FaultConfig
+from sim.episodes.scene import World, derived_seed, tipped
+from sim.evaluation.metrics import episode_metrics
+from sim.world.client import SimSettings
+from sim.world.robot import RobotGeometry
+from sim.world.terrain import TerrainConfig
 
 __all__ = [
     "FAILURE_REASONS",
@@ -63,16 +63,16 @@ def _frozen_options(options: Mapping[str, Any] | tuple | None) -> tuple[tuple[st
 
 @dataclass(frozen=True)
 class EpisodeConfig(EnvConfig):
-    """One path-following episode: the env's :class:`sim.env.EnvConfig` fields plus
+    """One path-following episode: the env's :class:`sim.episodes.env.EnvConfig` fields plus
 
-    ==================  ==============================================  ============
-    field               meaning                                         default
-    ==================  ==============================================  ============
-    controller          registry name (:mod:`sim.controllers`)          ``baseline``
-    controller_options  options of the controller (mapping)             none
-    seed                seed of the episode (env.reset(seed=...))       0
-    faults              :class:`sim.faults.FaultConfig` (all off)       none
-    ==================  ==============================================  ============
+    ==================  ====================================================  ============
+    field               meaning                                               default
+    ==================  ====================================================  ============
+    controller          registry name (:mod:`sim.control.controllers`)        ``baseline``
+    controller_options  options of the controller (mapping)                   none
+    seed                seed of the episode (env.reset(seed=...))             0
+    faults              :class:`sim.episodes.faults.FaultConfig` (all off)    none
+    ==================  ====================================================  ============
     """
 
     controller: str = "baseline"
@@ -84,7 +84,7 @@ class EpisodeConfig(EnvConfig):
         super().__post_init__()
         object.__setattr__(self, "controller_options", _frozen_options(self.controller_options))
         if not isinstance(self.faults, FaultConfig):
-            raise ValueError("faults: expected a sim.faults.FaultConfig")
+            raise ValueError("faults: expected a sim.episodes.faults.FaultConfig")
 
     def env_config(self) -> EnvConfig:
         """The env part of this config."""
@@ -104,7 +104,7 @@ class EpisodeResult:
     trajectory: np.ndarray  # (T, 4) [t s, x m, y m, yaw rad]
     crosstrack_m: np.ndarray  # (K,) 1 Hz samples, m
     path_xy: np.ndarray  # (N, 2) m
-    replans: list = field(default_factory=list)  # decision records (sim.env_step)
+    replans: list = field(default_factory=list)  # decision records (sim.episodes.env_step)
     contacts: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
     obstacles: int = 0
@@ -186,10 +186,10 @@ def run_episode(
 ) -> EpisodeResult:
     """Run one path-following episode; never raises for a failed run (see module doc).
 
-    ``on_frame(client, robot_id, t)`` (optional, e.g. :mod:`sim.render`) is called at t = 0
+    ``on_frame(client, robot_id, t)`` (optional, e.g. :mod:`sim.episodes.render`) is called at t = 0
     and then at ``frame_rate_hz`` (rounded to a multiple of the trajectory period).
     """
-    from sim.controllers import make_controller
+    from sim.control.controllers import make_controller
 
     wall0 = time.perf_counter()
     controller = None
@@ -215,7 +215,7 @@ def run_episode(
 
 
 def _episode_result(config, env, failure, contacts, wall0) -> EpisodeResult:
-    from sim.paths import crosstrack_samples
+    from sim.world.paths import crosstrack_samples
 
     ep, path = env._ep, config.path
     rows = ep.rows if ep is not None else []
@@ -288,7 +288,7 @@ class RolloutConfig:
 @dataclass(frozen=True)
 class RolloutResult:
     """trajectory (T, 4) rows [t s, x m, y m, yaw rad] in the start frame; contacts as
-    :meth:`sim.gait.ContactStats.as_dict`; timings in s."""
+    :meth:`sim.control.gait.ContactStats.as_dict`; timings in s."""
 
     trajectory: np.ndarray
     contacts: dict
@@ -326,7 +326,7 @@ def _rollout_ticks(world: World, rows: list, config: RolloutConfig) -> str | Non
 
 def run_rollout(config: RolloutConfig) -> RolloutResult:
     """Run fixed parameters for ``duration_s``; never raises for a failed run."""
-    from sim.terrain import make_terrain
+    from sim.world.terrain import make_terrain
 
     wall0 = time.perf_counter()
     world = World(

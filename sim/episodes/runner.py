@@ -1,7 +1,7 @@
 """Run many episodes or rollouts: executors ``serial``, ``process`` (default) and ``ray``.
 
-Every unit of work is an :class:`sim.episode.EpisodeConfig` (-> ``run_episode``), a
-:class:`sim.episode.RolloutConfig` (-> ``run_rollout``), or any picklable config of plain
+Every unit of work is an :class:`sim.episodes.rollout.EpisodeConfig` (-> ``run_episode``), a
+:class:`sim.episodes.rollout.RolloutConfig` (-> ``run_rollout``), or any picklable config of plain
 data with a ``run()`` method (e.g. ``training.rl.PolicyEpisodes``). Each run builds and
 disconnects its own PyBullet DIRECT client inside the worker (never passed between
 processes), so its result depends only on its config: the same configs give identical
@@ -57,7 +57,7 @@ RUNS_PER_WORKER = 500
 
 def simulate(config) -> Any:
     """Run one config: an EpisodeConfig gives an EpisodeResult, a RolloutConfig a RolloutResult."""
-    from sim.episode import EpisodeConfig, RolloutConfig, run_episode, run_rollout
+    from sim.episodes.rollout import EpisodeConfig, RolloutConfig, run_episode, run_rollout
 
     if isinstance(config, EpisodeConfig):
         return run_episode(config)

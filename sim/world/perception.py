@@ -4,7 +4,7 @@ Pipeline (SPEC §6.3): a forward-facing depth camera on the chassis, rendered wi
 PyBullet's TinyRenderer (headless) -> metric depth (optionally with seeded per-pixel
 noise) -> world points (the robot's own pixels dropped with the segmentation mask, and
 points on steep faces dropped so only ground and obstacle tops remain) -> fused into a
-world-frame 2.5D elevation map (:mod:`sim.elevation_map`) that remembers what it saw ->
+world-frame 2.5D elevation map (:mod:`sim.world.elevation_map`) that remembers what it saw ->
 E over a region around the robot. ``GroundTruthPerception`` computes the same E on the
 same cells from the terrain's obstacle list. Choices and measured accuracy and cost:
 docs/sim_perception.md.
@@ -44,8 +44,8 @@ from typing import Protocol
 import numba
 import numpy as np
 
-from sim.elevation_map import ElevationMap, ElevationMapConfig
-from sim.terrain import inside_boxes
+from sim.world.elevation_map import ElevationMap, ElevationMapConfig
+from sim.world.terrain import inside_boxes
 
 __all__ = [
     "CameraConfig",
@@ -62,9 +62,9 @@ __all__ = [
 class Perception(Protocol):
     """Anything that gives E (m) for the robot ``robot_id`` at base pose (x m, y m, yaw rad).
 
-    The env (:mod:`sim.env`) calls ``reset(seed)`` at every episode start, ``observe(client,
-    robot_id, pose)`` every ``frame_period_s`` of simulated time (None: never between
-    replans) and ``estimate`` at every replan."""
+    The env (:mod:`sim.episodes.env`) calls ``reset(seed)`` at every episode start,
+    ``observe(client, robot_id, pose)`` every ``frame_period_s`` of simulated time (None:
+    never between replans) and ``estimate`` at every replan."""
 
     frame_period_s: float | None
 
@@ -312,7 +312,7 @@ class DepthCameraPerception:
     (the full 6-DoF pose from PyBullet, so body roll and pitch move the camera), adds
     seeded Gaussian noise of ``depth_noise_m`` (std, m) to each pixel's metric depth,
     drops the robot's own pixels, background and steep faces, and fuses the world points
-    into the :class:`~sim.elevation_map.ElevationMap`. ``estimate`` takes a frame too
+    into the :class:`~sim.world.elevation_map.ElevationMap`. ``estimate`` takes a frame too
     unless the last one was taken at the same pose, then returns E of the map's region.
 
     ``frame_period_s`` is how often the episode loop should call ``observe`` (s).
@@ -486,7 +486,7 @@ class GroundTruthPerception:
     """E from the terrain's obstacle list, on the same cells and definition as the camera.
 
     ``obstacles`` (M, 6) rows [cx, cy, size_x, size_y, height, yaw] (m, rad; boxes on
-    z = 0, as :class:`sim.terrain.Terrain` holds them; (M, 5) rows mean yaw 0); every
+    z = 0, as :class:`sim.world.terrain.Terrain` holds them; (M, 5) rows mean yaw 0); every
     cell is seen. With ``noise_std_m`` > 0, Gaussian noise (std m, seeded by
     ``reset``) is added to E and the result clipped at 0 (an ablation; the fault studies
     put noise on the camera's depth image instead).

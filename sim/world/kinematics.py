@@ -3,7 +3,7 @@
 Foot positions are the **sole** of the foot (the lowest point of the foot sphere when
 the chassis is level), in the body frame (m; x forward, y left, z up; origin at the
 chassis centre, which is the mount plane). Angles are (6, 3) arrays, rad, columns
-base yaw, shoulder, elbow, in the conventions of :mod:`sim.robot`. The elbow is
+base yaw, shoulder, elbow, in the conventions of :mod:`sim.world.robot`. The elbow is
 solved knee-up (elbow angle in [0, pi]), the solution a hexapod stands with.
 """
 
@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from sim.robot import RobotGeometry
+from sim.world.robot import RobotGeometry
 
 __all__ = [
     "LegKinematics",

@@ -2,14 +2,15 @@
 
 The protocol (:class:`Controller`): ``reset(seed)`` at the start of every episode, then
 ``act(observation) -> Plan`` at t = 0 and every replan period (default 1 s) of the env
-(:mod:`sim.env`, :func:`sim.rollout.run_episode`). The observation carries the time, the
-base pose, E (perception, m), B (pure pursuit curvature, 1/m), the running CPG's state,
-parameters and formulation. A :class:`Plan` holds the parameters, optionally a CPG
-formulation switch and the convergence time T_P the controller predicted, and an
-``info`` mapping of the controller's own diagnostics, which the env records in every
-replan as they are (JSON-converted). A controller's ``formulation`` attribute is the
-formulation the episode starts with. ``baseline``, ``fixed``, ``kent2021``, ``proposed``
-and a user's own class are peers: anything with these three members runs.
+(:mod:`sim.episodes.env`, :func:`sim.episodes.rollout.run_episode`). The observation
+carries the time, the base pose, E (perception, m), B (pure pursuit curvature, 1/m), the
+running CPG's state, parameters and formulation. A :class:`Plan` holds the parameters,
+optionally a CPG formulation switch and the convergence time T_P the controller
+predicted, and an ``info`` mapping of the controller's own diagnostics, which the env
+records in every replan as they are (JSON-converted). A controller's ``formulation``
+attribute is the formulation the episode starts with. ``baseline``, ``fixed``,
+``kent2021``, ``proposed`` and a user's own class are peers: anything with these three
+members runs.
 
 Controllers are looked up by name in :data:`CONTROLLERS`, a table of
 ``name -> "module:factory"``; a factory takes the controller's options (a mapping) and
@@ -185,10 +186,10 @@ class FixedController:
 #: name -> "module:factory"; a missing module is skipped (its area has not landed yet).
 CONTROLLERS: Mapping[str, str] = MappingProxyType(
     {
-        "baseline": "sim.controllers:BaselineController",
-        "fixed": "sim.controllers:FixedController",
-        "kent2021": "sim.inference_controllers:make_kent2021",
-        "proposed": "sim.inference_controllers:make_proposed",
+        "baseline": "sim.control.controllers:BaselineController",
+        "fixed": "sim.control.controllers:FixedController",
+        "kent2021": "sim.control.inference_controllers:make_kent2021",
+        "proposed": "sim.control.inference_controllers:make_proposed",
     }
 )
 
