@@ -28,3 +28,20 @@ def test_every_data_file_is_matched_by_a_package_data_glob(package):
         )
     ]
     assert not unmatched, f"{package}: not in [tool.setuptools.package-data]: {unmatched}"
+
+
+def test_every_package_folder_is_listed_for_the_wheel():
+    # [tool.setuptools] packages is an explicit list: a sub-package missing from it would be
+    # left out of a non-editable install while the editable checkout still imports it
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    roots = {name.split(".")[0] for name in listed}
+    found = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for root in roots
+        for init in (ROOT / root).rglob("__init__.py")
+    }
+    assert found == listed, (
+        f"not listed: {sorted(found - listed)}; listed, no folder: {sorted(listed - found)}"
+    )

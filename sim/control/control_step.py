@@ -6,7 +6,7 @@ of Python argument handling per call, which at 240 Hz is a measurable share of a
 physics step (benchmarks/bench_sim.py). :class:`ControlKernel` packs the arguments of
 both compiled kernels once per parameter set and calls them in one numba function,
 advancing the CPG's state array in place. It is the same arithmetic as
-``CPG.advance(dt)`` followed by ``oscillators_to_joints`` (tests/sim/test_gait.py checks
+``CPG.advance(dt)`` followed by ``oscillators_to_joints`` (tests/sim/control/test_gait.py checks
 equality to the last bit).
 """
 

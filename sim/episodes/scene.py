@@ -3,7 +3,7 @@
 :class:`World` owns a PyBullet DIRECT client for its lifetime. :meth:`World.rebuild`
 empties it (``resetSimulation``) and builds a terrain and the robot again, so an env's
 ``reset`` reuses the client instead of connecting anew; a rebuilt world behaves exactly
-as a freshly connected one (tested in tests/sim/test_env.py).
+as a freshly connected one (tested in tests/sim/episodes/test_env.py).
 
 :meth:`World.run` is *the* loop: it advances the physics to the next event (a record tick
 at ``trajectory_rate_hz``, a scheduled parameter switch, the end of the chunk) and calls

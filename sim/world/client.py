@@ -9,7 +9,7 @@ gravity_m_s2             gravity along -z                               9.81
 =======================  =============================================  ========
 
 With these settings a standing 20 kg robot sinks 0.1 mm into the ground and feet on
-obstacles stay within 5 mm (measured in ``tests/sim/test_client.py``; see docs/sim.md).
+obstacles stay within 5 mm (measured in ``tests/sim/world/test_client.py``; see docs/sim.md).
 """
 
 from __future__ import annotations

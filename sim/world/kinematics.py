@@ -126,7 +126,7 @@ class LegKinematics:
         """CPG state (6, 2) -> joint targets (18,) rad, leg-major (the simulator's hot path).
 
         Fuses ``cpg.foot_targets(state, nominal_feet_xy, height_m)`` with :meth:`inverse`
-        (compiled; same results, see tests/sim/test_kinematics.py).
+        (compiled; same results, see tests/sim/world/test_kinematics.py).
         """
         if out is None:
             out = np.empty(18)

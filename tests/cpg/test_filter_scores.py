@@ -1,6 +1,6 @@
 """The pure candidate filter (SPEC §4): which candidates survive and how s(P) ranks them.
 
-tests/sim/test_candidate_filter.py checks the proposed controller executes its choice.
+tests/sim/control/test_candidate_filter.py checks the proposed controller executes its choice.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "env.md"
+DOC = Path(__file__).resolve().parents[3] / "docs" / "env.md"
 
 
 def test_env_page_blocks_run(run_doc_blocks):
