@@ -1,8 +1,7 @@
-"""``gaitgraph demo``: the README's main job, one path-following episode end to end."""
+"""``gaitgraph demo``: the README's main job, one path-following episode end to end
+(options and printing; the episode is :func:`gaitgraph.single_episode.run_demo`)."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import click
 
@@ -56,64 +55,19 @@ def demo(controller, path_number, terrain, seed, out_dir, gif, backend, as_json)
     The default is the README's main job: the proposed controller with the shipped fig5
     model on path 1 over the non-flat evaluation terrain, with a path plot and a GIF.
     """
-    import time
+    from gaitgraph.single_episode import run_demo
 
-    from gaitgraph.protocol import inference_options
-    from sim.episode import EpisodeConfig, run_episode
-    from sim.paths import builtin_path
-    from sim.plots import plot_paths
-    from sim.terrain import TerrainConfig
-
-    path = builtin_path(path_number)
-    terrain_config = (
-        TerrainConfig(kind="flat") if terrain == "flat" else TerrainConfig(kind="ramp_along_path")
-    )
-    options = inference_options(controller, backend, {})
-    config = EpisodeConfig(
-        path=path,
-        controller=controller,
-        controller_options=options,
-        terrain=terrain_config,
-        terrain_label=terrain,
-        seed=seed,
-        perception="depth_camera",  # the paper's loop: E from the on-board depth camera
-    )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    result = run_episode(config)
-    wall = time.perf_counter() - started
-    plot_file = out / f"demo_{controller}_path{path_number}_{terrain}.png"
-    plot_paths(
-        path, [result.trajectory], plot_file, title=f"{controller}, path {path_number}, {terrain}"
-    )
-    summary = {
-        "controller": controller,
-        "path": path_number,
-        "terrain": terrain,
-        "seed": seed,
-        "success": result.success,
-        "failure_reason": result.failure_reason,
-        "crosstrack_mean_m": result.crosstrack_mean_m,
-        "sim_s": float(result.trajectory[-1, 0]) if len(result.trajectory) else 0.0,
-        "wall_s": wall,
-        "plot": str(plot_file),
-    }
-    if gif:
-        from sim.render import render_episode
-
-        gif_file = out / f"demo_{controller}_path{path_number}_{terrain}.gif"
-        render_episode(config, gif_file)
-        summary["gif"] = str(gif_file)
+    summary = run_demo(controller, path_number, terrain, seed, out_dir, gif, backend)
     if as_json:
         emit_json(summary)
         return
-    outcome = "reached the end" if result.success else f"failed ({result.failure_reason})"
+    success, reason = summary["success"], summary["failure_reason"]
+    outcome = "reached the end" if success else f"failed ({reason})"
     click.echo(
         f"{controller} on path {path_number} ({terrain}): {outcome}; mean crosstrack "
-        f"{result.crosstrack_mean_m:.3f} m over {summary['sim_s']:.0f} s simulated "
-        f"in {wall:.1f} s"
+        f"{summary['crosstrack_mean_m']:.3f} m over {summary['sim_s']:.0f} s simulated "
+        f"in {summary['wall_s']:.1f} s"
     )
-    click.echo(f"path plot: {plot_file}")
+    click.echo(f"path plot: {summary['plot']}")
     if gif:
         click.echo(f"animation: {summary['gif']}")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -210,11 +209,10 @@ def infer(
     if query == "marginals":
         _print_marginals(graph, context, evidence, backend, _parse_options(options), as_json)
         return
+    from gaitgraph.backend_comparison import timed_ms
+
     be = pgm.make_backend(backend, **_parse_options(options))
-    pgm.infer(graph, context, top_k, be, evidence=evidence)
-    t0 = time.perf_counter()
-    result = pgm.infer(graph, context, top_k, be, evidence=evidence)
-    elapsed_ms = (time.perf_counter() - t0) * 1e3
+    result, elapsed_ms = timed_ms(lambda: pgm.infer(graph, context, top_k, be, evidence=evidence))
     data = result.to_dict()
     if as_json:
         out = {"backend": data["backend"], "candidates": data["candidates"]}
@@ -248,11 +246,12 @@ def _print_marginals(graph, context, evidence, backend, options, as_json) -> Non
             f"--query marginals --backend {backend}: no option {bad[0]!r} "
             f"(options: {', '.join(sorted(allowed[backend]))})"
         )
+    from gaitgraph.backend_comparison import timed_ms
+
     method = MARGINAL_METHODS[backend]
-    pgm.marginals(graph, context, evidence, method=method, **options)
-    t0 = time.perf_counter()
-    result = pgm.marginals(graph, context, evidence, method=method, **options)
-    elapsed_ms = (time.perf_counter() - t0) * 1e3
+    result, elapsed_ms = timed_ms(
+        lambda: pgm.marginals(graph, context, evidence, method=method, **options)
+    )
     data = result.to_dict(graph)
     if as_json:
         emit_json({**data, "elapsed_ms": elapsed_ms})
@@ -319,9 +318,8 @@ def compare_backends(
     and largest top-1 regret (exact's best log-potential minus the backend's, nats),
     median latency. On a graph with no context inputs the N runs are repeats.
     """
-    import numpy as np
-
     import pgm
+    from gaitgraph.backend_comparison import compare_with_exact, random_contexts
 
     graph = load_cli_graph(graph_name, weights)
     evidence = parse_evidence(evidence_items, graph)
@@ -348,42 +346,9 @@ def compare_backends(
                 f"--context-range: expected NAME=LO:HI for a graph context, got {item!r}"
             )
         bounds[name] = (_number(lo, "--context-range"), _number(hi, "--context-range"))
-    rng = np.random.default_rng(seed)
-    contexts = [
-        {c: float(rng.uniform(lo, hi)) for c, (lo, hi) in bounds.items()}
-        for _ in range(num_contexts)
-    ]
-    exact = pgm.make_backend("exact")
-    references = [pgm.infer(graph, c, top_k, exact, evidence=evidence) for c in contexts]
-    rows = []
-    for n in names:
-        be = pgm.make_backend(n, **per_backend[n])
-        agree, overlap, regret, times = [], [], [], []
-        error = None
-        for c, ref in zip(contexts, references):
-            try:
-                t0 = time.perf_counter()
-                res = pgm.infer(graph, c, top_k, be, evidence=evidence)
-                times.append((time.perf_counter() - t0) * 1e3)
-            except ValueError as exc:
-                error = " ".join(str(exc).split())
-                break
-            agree.append(bool(np.array_equal(res.indices[0], ref.indices[0])))
-            ref_set = {tuple(r) for r in ref.indices}
-            overlap.append(len(ref_set & {tuple(r) for r in res.indices}) / len(ref_set))
-            regret.append(float(ref.log_potentials[0] - res.log_potentials[0]))
-        row: dict[str, Any] = {"backend": n, "options": per_backend[n]}
-        if error is not None:
-            row["error"] = error
-        else:
-            row.update(
-                top1_agreement=float(np.mean(agree)),
-                topk_overlap=float(np.mean(overlap)),
-                top1_regret=float(np.mean(regret)),
-                top1_regret_max=float(np.max(regret)),
-                median_ms=float(np.median(times)),
-            )
-        rows.append(row)
+    contexts = random_contexts(bounds, num_contexts, seed)
+    rows = compare_with_exact(graph, [(n, per_backend[n]) for n in names], contexts, top_k,
+                              evidence)  # fmt: skip
     if as_json:
         emit_json(
             {

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from gaitgraph.errors import UserError
 from gaitgraph.interrupts import (
     Interrupted,
     exit_code,
@@ -16,73 +13,7 @@ from gaitgraph.interrupts import (
 )
 from gaitgraph.output import emit_json, json_option
 
-__all__ = ["benchmark_variants", "read_rl_config", "train_rl"]
-
-
-def read_rl_config(path: str | Path | None) -> dict:
-    """The `[rl]` table of an RL config file, `[rl.env] benchmark = FILE` expanded."""
-    if path is None:
-        return {}
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    file = Path(path)
-    if not file.is_file():
-        raise UserError(f"--config: no such file: {file}")
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UserError(f"--config {file}: not valid TOML ({exc})") from None
-    unknown = sorted(set(data) - {"rl"})
-    if unknown:
-        raise UserError(f"--config {file}: unknown table [{unknown[0]}] (expected [rl])")
-    rl = dict(data.get("rl", {}))
-    env = dict(rl.get("env", {}))
-    if "benchmark" in env:
-        env = benchmark_variants(env, file.parent)
-        rl["env"] = env
-    return rl
-
-
-#: [evaluate] keys of a benchmark config that every training episode copies
-_EPISODE_KEYS = ("perception", "time_limit_s", "replan_period_s")
-
-
-def benchmark_variants(env: dict, base: Path) -> dict:
-    """``[rl.env] benchmark = FILE``: the training variants are the benchmark's paths x
-    terrain cells (flat + every family at every level) with its perception and episode
-    settings; FILE is relative to the RL config's folder. Returns the env table with
-    ``variants`` in place of ``benchmark``."""
-    from dataclasses import asdict
-
-    from gaitgraph.benchmark import parse_benchmark, terrain_cells
-
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    env = dict(env)
-    file = base / str(env.pop("benchmark"))
-    if "variants" in env or "paths" in env or "terrains" in env:
-        raise UserError("[rl.env]: give benchmark, or variants / paths x terrains, not both")
-    if not file.is_file():
-        raise UserError(f"[rl.env] benchmark: no such file: {file}")
-    try:
-        table = tomllib.loads(file.read_text(encoding="utf-8")).get("evaluate", {})
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UserError(f"[rl.env] benchmark {file}: not valid TOML ({exc})") from None
-    if "benchmark" not in table:
-        raise UserError(f"[rl.env] benchmark {file}: no [evaluate.benchmark] table")
-    cells = terrain_cells(parse_benchmark(table["benchmark"], f"{file}: [evaluate.benchmark]"))
-    common = {k: table[k] for k in _EPISODE_KEYS if k in table}
-    common.update(env.pop("common", {}))
-    env["variants"] = [
-        {**common, "path": p, "terrain": asdict(cell.config), "terrain_label": cell.label}
-        for cell in cells
-        for p in table.get("paths", [1, 2, 3])
-    ]
-    return env
+__all__ = ["train_rl"]
 
 
 @click.command("rl")
@@ -120,21 +51,11 @@ def train_rl(graph, init, config_file, out_dir, resume, updates, executor, worke
     DIR/log.csv, DIR/learning_curve.png and DIR/policy.json + .safetensors, which
     `gaitgraph evaluate --graph proposed=DIR/policy.json` accepts.
     """
-    from training.rl import RLConfig
+    from gaitgraph.rl_config import read_rl_config, rl_config
     from training.rl import train_rl as run
 
-    data = read_rl_config(config_file)
-    for key, value in (("graph", graph), ("init", init), ("executor", executor),
-                       ("workers", workers), ("ray_address", ray_address)):  # fmt: skip
-        if value is not None:
-            data[key] = value
-    ppo = dict(data.get("ppo", {}))
-    if updates is not None:
-        ppo["updates"] = updates
-    if seed is not None:
-        ppo["seed"] = seed
-    data["ppo"] = ppo
-    config = RLConfig.from_dict(data)
+    config = rl_config(read_rl_config(config_file), updates, seed, graph=graph, init=init,
+                       executor=executor, workers=workers, ray_address=ray_address)  # fmt: skip
     bars: list = []
 
     def on_start(done: int, total: int) -> None:

@@ -5,7 +5,6 @@ paths`` (SPEC §8): option parsing and printing only; the protocol is
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path as FilePath
@@ -13,7 +12,7 @@ from typing import Any
 
 import click
 
-from gaitgraph.episode_store import EPISODES_FILE, ERRORS_FILE, EpisodeStore
+from gaitgraph.episode_store import EPISODES_FILE
 from gaitgraph.errors import UserError
 from gaitgraph.interrupts import (
     Interrupted,
@@ -23,7 +22,7 @@ from gaitgraph.interrupts import (
     signals_as_interrupts,
 )
 from gaitgraph.options import parse_option_value, split_scoped_option
-from gaitgraph.output import emit_json, json_option, to_jsonable
+from gaitgraph.output import emit_json, json_option
 from gaitgraph.protocol import TERRAINS
 
 __all__ = ["evaluate", "plot_paths", "render", "report"]
@@ -144,7 +143,8 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     terrain, [evaluate.controller_options.NAME] tables and [[evaluate.conditions]]);
     options win. Unknown keys are refused.
     """
-    from gaitgraph.protocol import EvaluationSettings, plan_episodes, read_config, result_settings
+    from gaitgraph.evaluation import EvaluationRun
+    from gaitgraph.protocol import EvaluationSettings, read_config
 
     table = read_config(config_file)
     settings = EvaluationSettings.from_table(
@@ -164,97 +164,51 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     )
     if path_file is not None and paths_text is not None:
         raise UserError("use either --paths or --path-file, not both")
-    planned = plan_episodes(settings)
     out = FilePath(out_dir or os.path.join("results", "evaluate"))
-    store = EpisodeStore.open(
-        out, result_settings(planned), [ep.key for ep in planned], resume, sys.argv[1:]
-    )
-    todo = [ep for ep in planned if not store.has(ep.key)]
-    failed = _run_into_store(settings, todo, store, out_dir is None, len(planned))
-    _finish(store.ordered_records(), out, as_json)
-    if failed:
+    evaluation = EvaluationRun.open(settings, out, resume, sys.argv[1:])
+    bar, update = _progress(len(evaluation.todo), "episodes")
+    with evaluation, signals_as_interrupts() as signals:
+        try:
+            evaluation.run(update, signals.deferred)
+        except Interrupted as exc:
+            signals.acknowledge()  # first: nothing may cut the clean-up short
+            bar.close()  # (the workers are stopped already: EvaluationRun.run)
+            extra = ["--out", str(evaluation.out)] if out_dir is None else []
+            click.echo(
+                f"gaitgraph: interrupted; {evaluation.saved} of {len(evaluation.planned)} "
+                f"episodes saved in {evaluation.episodes_file}; resume with: "
+                f"{resume_command(extra=extra)}",
+                err=True,
+            )
+            evaluation.close()
+            exit_now(exit_code(exc))
+        finally:
+            bar.close()
+    result = evaluation.finish()
+    _print_cells(result.summary(), as_json)
+    if not as_json:
+        click.echo(f"episodes written to {out / EPISODES_FILE}")
+    if result.failed:
         click.echo(
-            f"gaitgraph: {failed} episodes raised an error (see {out / ERRORS_FILE}); "
+            f"gaitgraph: {result.failed} episodes raised an error (see {result.errors_file}); "
             f"--resume runs them again",
             err=True,
         )
         sys.exit(1)
 
 
-def _run_into_store(settings, todo: list, store, add_out: bool, planned: int) -> int:
-    """Run ``todo`` and append each finished episode to ``store``; return how many raised.
-
-    On SIGINT/SIGTERM: kill the workers, print how many episodes are saved and the
-    command that resumes, and exit 130/143.
-    """
-    from sim.runner import RunFailure, Runner
-
-    failed = 0
-    configs = [ep.config for ep in todo]
-    runner = Runner(settings.executor, settings.workers, settings.ray_address)
-    bar, update = _progress(len(todo), "episodes")
-    with store, signals_as_interrupts() as signals:
-        try:
-            for done, (index, result) in enumerate(runner.imap_unordered(configs), 1):
-                ep = todo[index]
-                with signals.deferred():
-                    if isinstance(result, RunFailure):
-                        store.append_error(ep.key, result.reason)
-                        failed += 1
-                    else:
-                        record = result.to_record()
-                        if settings.conditions:
-                            record["condition"] = ep.condition
-                        store.append(record)
-                update(done, len(todo))
-        except Interrupted as exc:
-            signals.acknowledge()  # first: nothing may cut the clean-up short
-            runner.terminate()
-            bar.close()
-            extra = ["--out", str(store.directory)] if add_out else []
-            click.echo(
-                f"gaitgraph: interrupted; {len(store.records)} of {planned} episodes saved in "
-                f"{store.directory / EPISODES_FILE}; resume with: {resume_command(extra=extra)}",
-                err=True,
-            )
-            store.close()
-            exit_now(exit_code(exc))
-        except BaseException:
-            runner.terminate()
-            raise
-        else:
-            runner.close()
-        finally:
-            bar.close()
-    return failed
-
-
-def _finish(records: list[dict], out: FilePath, as_json: bool, done: str = "episodes") -> None:
-    """Write cells.json and the report of ``records``; print the cells."""
-    from gaitgraph.protocol import summarize_cells
-    from gaitgraph.report import write_report
-
-    faults = any("condition" in r for r in records)
-
-    cells = summarize_cells(records)
-    summary = {"cells": cells, "out": str(out)}
-    with open(out / "cells.json", "w") as fh:
-        json.dump(to_jsonable(summary), fh, indent=1, allow_nan=False)
-    if records:  # every episode may have raised (errors.jsonl): no tables then
-        write_report(records, out, faults=faults)
+def _print_cells(summary: dict, as_json: bool) -> None:
+    """The cells of ``summary`` (:func:`gaitgraph.evaluation.write_results`), one line each
+    (or the summary as one JSON object)."""
     if as_json:
         emit_json(summary)
         return
-    for c in cells:
+    for c in summary["cells"]:
         err = "n/a" if c["crosstrack_mean_m"] is None else f"{c['crosstrack_mean_m']:.3f} m"
         click.echo(
             f"{c['controller']:>10}  path {c['path']:<8} {c['terrain']:<8} "
             f"episodes {c['episodes']:>3}  crosstrack {err}  success {100 * c['success_rate']:.0f}%"
         )
-    if done == "episodes":
-        click.echo(f"episodes written to {out / EPISODES_FILE}")
-    else:
-        click.echo(f"tables and plots of {len(records)} episodes written to {out}")
 
 
 @click.command("render")
@@ -279,8 +233,9 @@ def _finish(records: list[dict], out: FilePath, as_json: bool, done: str = "epis
 def render(controller, path_text, path_file, terrain, seed, time_limit, backend, fps, width,
            height, out_file, as_json) -> None:  # fmt: skip
     """Render one episode to a GIF/MP4 (headless TinyRenderer)."""
-    from gaitgraph.protocol import EvaluationSettings, plan_episodes
-    from sim.render import RenderSettings, render_episode
+    from gaitgraph.protocol import EvaluationSettings
+    from gaitgraph.single_episode import render_planned_episode
+    from sim.render import RenderSettings
 
     paths = _split(path_text)
     if path_file is None and (not paths or len(paths) != 1):
@@ -294,22 +249,13 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
         path_file=path_file, terrains=(terrain,), seed=seed, backend=backend,
         time_limit_s=time_limit,
     )  # fmt: skip
-    (episode,) = plan_episodes(settings)
-    config = episode.config
-    result = render_episode(config, out_file, RenderSettings(width, height, fps))
-    summary = {
-        "out": str(out_file),
-        "success": result.success,
-        "failure_reason": result.failure_reason,
-        "crosstrack_mean_m": result.crosstrack_mean_m,
-        "sim_s": result.timings["sim_s"],
-    }
+    summary = render_planned_episode(settings, out_file, RenderSettings(width, height, fps))
     if as_json:
         emit_json(summary)
     else:
         click.echo(
-            f"{out_file}: {summary['sim_s']:.1f} s, success {result.success}, "
-            f"crosstrack {result.crosstrack_mean_m:.3f} m"
+            f"{out_file}: {summary['sim_s']:.1f} s, success {summary['success']}, "
+            f"crosstrack {summary['crosstrack_mean_m']:.3f} m"
         )
 
 
@@ -328,52 +274,17 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
 @json_option
 def plot_paths(results, path_text, path_file, controller, terrain, out_file, as_json) -> None:
     """Draw a desired path and the executed paths of episodes (desired vs executed)."""
-    import numpy as np
+    from gaitgraph.single_episode import plot_result_paths, read_result_lines
 
-    from gaitgraph.protocol import load_paths
-    from sim.paths import Path
-    from sim.plots import plot_paths as draw
-
-    records = []
-    if results is not None:
-        file = FilePath(results)
-        if file.is_dir():
-            file = file / "episodes.jsonl"
-        with open(file) as fh:
-            for number, line in enumerate(fh, start=1):
-                if not line.strip():
-                    continue
-                try:
-                    records.append(json.loads(line))
-                except json.JSONDecodeError as exc:
-                    raise UserError(f"--results {file}: line {number} is not JSON") from exc
-    if path_text and path_file:
-        raise UserError("use either --paths or --path-file, not both")
-    paths = load_paths(_split(path_text), path_file) if (path_text or path_file) else []
-    if len(paths) > 1:
-        raise UserError("--paths: draw one path at a time")
-    if paths:
-        records = [r for r in records if str(r.get("path")) == paths[0].name]
-    if controller:
-        records = [r for r in records if r.get("controller") == controller]
-    if terrain:
-        records = [r for r in records if r.get("terrain") == terrain]
-    if not paths:
-        names = sorted({str(r.get("path")) for r in records})
-        if len(names) != 1:
-            raise UserError(
-                "give --paths (or --path-file) to pick one path; "
-                f"the results hold {names or 'none'}"
-            )
-        paths = [Path(names[0], np.asarray(records[0]["path_xy"], dtype=float))]
-    trajectories = [np.asarray(r["trajectory"], dtype=float) for r in records]
-    labels = [f"{r['controller']} {r['terrain']} seed {r['seed']}" for r in records]
-    draw(paths[0], trajectories, out_file, title=f"path {paths[0].name}", labels=labels or None)
-    summary = {"out": str(out_file), "path": paths[0].name, "episodes": len(records)}
+    records = read_result_lines(results) if results is not None else []
+    summary = plot_result_paths(
+        records, out_file, _split(path_text) if path_text else None, path_file,
+        controller, terrain,
+    )  # fmt: skip
     if as_json:
         emit_json(summary)
     else:
-        click.echo(f"{out_file}: path {paths[0].name}, {len(records)} executed paths")
+        click.echo(f"{out_file}: path {summary['path']}, {summary['episodes']} executed paths")
 
 
 @click.command("report")
@@ -385,17 +296,12 @@ def report(directory, as_json) -> None:
     Writes cells.json, table1.md/.csv (table2.md when the episodes have fault
     conditions) and paths_<terrain>.png; a partial (interrupted) run gives partial tables.
     """
-    from gaitgraph.episode_store import order_records, read_episodes, read_manifest
+    from gaitgraph.evaluation import read_results, write_results
 
     out = FilePath(directory)
-    file = out / EPISODES_FILE
-    if not file.is_file():
-        raise UserError(f"report: {directory} has no {EPISODES_FILE}")
-    records, intact = read_episodes(file)
-    if not records:
-        raise UserError(f"report: {file} holds no episodes")
-    if intact < file.stat().st_size:
-        click.echo(f"gaitgraph: {file}: left out a torn last line", err=True)
-    manifest = read_manifest(out)
-    plan = [tuple(k) for k in manifest["plan"]] if manifest else []
-    _finish(order_records(records, plan), out, as_json, done="report")
+    records, torn = read_results(directory)
+    if torn:
+        click.echo(f"gaitgraph: {out / EPISODES_FILE}: left out a torn last line", err=True)
+    _print_cells(write_results(records, out), as_json)
+    if not as_json:
+        click.echo(f"tables and plots of {len(records)} episodes written to {out}")

@@ -195,41 +195,23 @@ def train_ga(
 ) -> None:
     """Run the genetic algorithm over every (E, B) and write the mapping CSV."""
     import json as json_module
-    import time
 
     from tqdm import tqdm
 
-    from cpg import DEFAULT_DOMAINS
-    from training.ga import (
-        TRAINING_BEHAVIOURS,
-        TRAINING_ENVIRONMENTS,
-        GAConfig,
-        checkpoint_path,
-        run_ga,
-    )
-    from training.mapping import mapping_path, mapping_rows, write_mapping
-    from training.plots import plot_convergence
-    from training.rollouts import RolloutSettings, SimEvaluator
+    from training.ga_run import ga_config, ga_files, train_mapping
+    from training.rollouts import RolloutSettings
 
-    config = GAConfig(
-        formulation=formulation,
-        domains={k: tuple(v) for k, v in DEFAULT_DOMAINS.items()},
-        population=population,
-        generations=generations,
-        rows_per_combination=rows_per_combination,
-        seed=seed,
-        environments=_floats("--environments", environments) or TRAINING_ENVIRONMENTS,
-        behaviours=_floats("--behaviours", behaviours) or TRAINING_BEHAVIOURS,
-        fixed={"d": 2.0} if formulation == "legacy" else {},
+    config = ga_config(
+        formulation,
+        population,
+        generations,
+        rows_per_combination,
+        seed,
+        _floats("--environments", environments),
+        _floats("--behaviours", behaviours),
     )
     settings = RolloutSettings(formulation=formulation, duration_s=rollout_s)
-    out = Path(out_file) if out_file else mapping_path(formulation)
-    checkpoint = Path(checkpoint) if checkpoint else checkpoint_path(out)
-    if checkpoint.exists() and not resume:
-        raise UserError(
-            f"--checkpoint {checkpoint} already exists: add --resume to continue that run, or "
-            "give another --checkpoint (or --out)"
-        )
+    out, checkpoint = ga_files(formulation, out_file, checkpoint, resume)
     bar = tqdm(total=generations, unit="gen", disable=not progress or as_json, leave=False)
     finished: list[int] = []
 
@@ -238,15 +220,15 @@ def train_ga(
         bar.update(1)
         bar.set_postfix(best=f"{max(best.values()):.2f}")
 
-    started = time.perf_counter()
-    evaluator = SimEvaluator(settings, executor, workers, ray_address)
     with signals_as_interrupts() as signals:
         try:
-            result = run_ga(config, evaluator, checkpoint, resume, on_generation)
+            summary = train_mapping(
+                config, settings, out, checkpoint, resume, executor, workers, ray_address,
+                curves, on_generation,
+            )  # fmt: skip
         except Interrupted as exc:
             signals.acknowledge()  # first: nothing may cut the clean-up short
-            evaluator.runner.terminate()
-            bar.close()
+            bar.close()  # (the workers are stopped already: train_mapping)
             done = f"generations 0..{finished[-1]} done" if finished else "no generation done"
             click.echo(
                 f"gaitgraph: interrupted; {done}, checkpoint {checkpoint}; resume with: "
@@ -254,47 +236,7 @@ def train_ga(
                 err=True,
             )
             exit_now(exit_code(exc))  # the checkpoint is already on disk
-        except BaseException:
-            evaluator.runner.terminate()
-            raise
-        else:
-            evaluator.runner.close()
     bar.close()
-    wall = time.perf_counter() - started
-    rows = mapping_rows(result)
-    from sim.client import SimSettings
-
-    provenance = {
-        "command": "gaitgraph train ga",
-        "config": config.to_json(),
-        "rollout": {
-            "duration_s": settings.duration_s,
-            "formulation": formulation,
-            "fitness_weights": settings.weights.__dict__,
-        },
-        "sim": SimSettings().__dict__,
-        "executor": executor,
-        "wall_s_this_run": wall,
-        "rollouts_this_run": evaluator.rollouts,
-        "sim_seconds_this_run": evaluator.sim_seconds,
-        "resumed": resume,
-        "best_per_generation": result.best_per_generation,
-    }
-    csv_path, prov_path = write_mapping(rows, out, provenance)
-    if curves:
-        plot_convergence(
-            result.best_per_generation,
-            curves,
-            title=f"GA best fitness per generation ({formulation} CPG)",
-        )
-    summary = {
-        "mapping": str(csv_path),
-        "provenance": str(prov_path),
-        "rows": len(rows),
-        "wall_s": wall,
-        "rollouts": evaluator.rollouts,
-        "checkpoint": str(checkpoint),
-    }
     if as_json:
         emit_json(summary)
     else:

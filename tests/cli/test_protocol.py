@@ -46,7 +46,7 @@ def test_every_shipped_evaluate_config_reads_and_plans(config):
 
 @pytest.mark.parametrize("config", RL_CONFIGS, ids=[c.name for c in RL_CONFIGS])
 def test_every_shipped_rl_config_reads(config):
-    from gaitgraph.commands.rl_command import read_rl_config
+    from gaitgraph.rl_config import read_rl_config
     from training.rl import RLConfig
 
     table = read_rl_config(config)  # the CLI's reader: [rl.env] benchmark = FILE expanded

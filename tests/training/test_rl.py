@@ -259,7 +259,7 @@ def test_cli_bad_configs_exit_2_with_one_line(tmp_path, capsys):
 def test_shipped_config_trains_on_the_benchmark_terrain():
     from pathlib import Path
 
-    from gaitgraph.commands.rl_command import read_rl_config
+    from gaitgraph.rl_config import read_rl_config
     from sim.terrain import TerrainConfig
     from training.rl import env_kwargs
 
