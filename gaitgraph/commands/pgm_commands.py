@@ -1,4 +1,6 @@
-"""``gaitgraph infer``, ``gaitgraph compare-backends`` and ``gaitgraph plot graph`` (SPEC §8)."""
+"""``gaitgraph infer``, ``gaitgraph compare-backends`` and ``gaitgraph plot graph`` (SPEC §8):
+reading the options (graph, evidence, contexts) and printing; the comparison with exact
+inference is :mod:`gaitgraph.backend_comparison`."""
 
 from __future__ import annotations
 

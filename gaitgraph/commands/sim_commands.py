@@ -1,6 +1,8 @@
 """``gaitgraph evaluate``, ``gaitgraph report``, ``gaitgraph render`` and ``gaitgraph plot
-paths`` (SPEC §8): option parsing and printing only; the protocol is
-:mod:`gaitgraph.protocol`, the episode store :mod:`gaitgraph.episode_store`.
+paths`` (SPEC §8): option parsing, SIGINT/SIGTERM and printing only. Running an
+evaluation and its report is :mod:`gaitgraph.evaluation` (the protocol
+:mod:`gaitgraph.protocol`, the results folder :mod:`gaitgraph.episode_store`); one
+episode rendered, or the executed paths drawn, :mod:`gaitgraph.single_episode`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""``gaitgraph train ga|fit`` and ``gaitgraph plot field``."""
+"""``gaitgraph train ga|fit`` and ``gaitgraph plot field``: options, SIGINT/SIGTERM and
+printing; a GA run is :mod:`training.ga_run`, a fit :func:`training.models.fit_preset`."""
 
 from __future__ import annotations
 
