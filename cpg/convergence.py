@@ -17,6 +17,8 @@ Backends, chosen by name: ``numpy`` (float64 reference, both formulations), ``nu
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
 
 import numpy as np
 
@@ -117,11 +119,13 @@ def _numba64_convergence_times(
 
 #: the T_P integrators, by the name ``convergence_times(backend=...)`` takes (not the pgm
 #: inference registry ``pgm.BACKENDS``): ``(z (N,6,2), batch, formulation, config) -> (N,)``.
-CONVERGENCE_INTEGRATORS = {
-    "numpy": _numpy_convergence_times,
-    "numba": _numba_convergence_times,
-    "numba64": _numba64_convergence_times,
-}
+CONVERGENCE_INTEGRATORS: Mapping[str, Callable[..., np.ndarray]] = MappingProxyType(
+    {
+        "numpy": _numpy_convergence_times,
+        "numba": _numba_convergence_times,
+        "numba64": _numba64_convergence_times,
+    }
+)
 
 
 def convergence_times(

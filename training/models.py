@@ -14,9 +14,10 @@ name          preset              mapping                  CPG formulation
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from training.fit import (
@@ -45,10 +46,12 @@ class Preset:
         return lambda: build(domains, seed=seed)
 
 
-PRESETS: dict[str, Preset] = {
-    "fig5": Preset("fig5", "proposed"),
-    "kent2021": Preset("kent2021", "legacy"),
-}
+PRESETS: Mapping[str, Preset] = MappingProxyType(
+    {
+        "fig5": Preset("fig5", "proposed"),
+        "kent2021": Preset("kent2021", "legacy"),
+    }
+)
 
 
 def models_dir() -> Path:
