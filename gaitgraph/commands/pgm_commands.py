@@ -26,7 +26,7 @@ _graph_option = click.option(
     "graph_name",
     required=True,
     metavar="SPEC|FILE.bif|FILE.uai|fig5|kent2021",
-    help="A preset name, a spec file (.json/.toml) or a network file (.bif/.uai).",
+    help="A preset name, a spec file (.json/.toml) or a network file (.bif/.uai, optionally .gz).",
 )
 _evidence_option = click.option(
     "--evidence",
@@ -36,7 +36,6 @@ _evidence_option = click.option(
     help="Observe a variable (repeatable); VALUE is a state name or a state index.",
 )
 
-NETWORK_SUFFIXES = (".bif", ".uai")
 _weights_option = click.option(
     "--weights",
     type=click.Path(dir_okay=False),
@@ -79,16 +78,14 @@ def load_cli_graph(name: str, weights: str | None, *, need_weights: bool = True)
         raise UserError(
             f"--graph: {name!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file"
         )
-    if path.suffix.lower() in NETWORK_SUFFIXES:
-        try:
-            from pgm.formats import read_graph
-        except ImportError:
-            raise UserError(
-                f"--graph: reading {path.suffix} files needs pgm.formats.read_graph, "
-                "which this installation of pgm lacks"
-            ) from None
+    from pgm.formats import network_format, read_graph
+
+    # the library's suffix rule (.bif / .uai, optionally .gz), so that every file
+    # pgm.formats.read_graph reads is read here by the same reader
+    kind = network_format(path)
+    if kind is not None:
         if weights is not None:
-            raise UserError(f"--weights: a {path.suffix} network holds its tables; give no weights")
+            raise UserError(f"--weights: a {kind} network holds its tables; give no weights")
         return read_graph(path)
     return pgm.load_graph(path, weights, require_weights=need_weights)
 
@@ -216,14 +213,26 @@ def infer(
     result = pgm.infer(graph, context, top_k, be, evidence=evidence)
     elapsed_ms = (time.perf_counter() - t0) * 1e3
     data = result.to_dict()
+    # the backend found nothing of positive probability and the candidates are exact's
+    # (pgm.infer's fallback): said, never passed off as the backend's own answer
+    fallback = result.stats.get("fallback")
     if as_json:
         out = {"backend": data["backend"], "candidates": data["candidates"]}
         if evidence:
             out["evidence"] = evidence
+        if fallback is not None:
+            out["fallback"] = fallback
         emit_json({**out, "elapsed_ms": elapsed_ms})
         return
     names = [n for n in graph.variable_names if n not in evidence]
-    click.echo(f"backend {backend}: {len(result)} candidates in {elapsed_ms:.3f} ms")
+    if fallback is not None:
+        click.echo(
+            f"gaitgraph: note: backend {backend!r} found no assignment of positive "
+            f"probability; the candidates below are {fallback}'s (fallback)",
+            err=True,
+        )
+    shown = backend if fallback is None else f"{backend} (fallback: {fallback})"
+    click.echo(f"backend {shown}: {len(result)} candidates in {elapsed_ms:.3f} ms")
     click.echo("  ".join(["rank", "log_pot", "prob", *names]))
     for i, c in enumerate(data["candidates"], 1):
         vals = [_fmt(c["assignment"][n]) for n in names]
@@ -317,7 +326,11 @@ def compare_backends(
 
     Per backend: top-1 agreement with exact, top-k overlap (|set ∩ exact's| / k), mean
     and largest top-1 regret (exact's best log-potential minus the backend's, nats),
-    median latency. On a graph with no context inputs the N runs are repeats.
+    median latency, and how many contexts fell back to exact (the backend found no
+    assignment of positive probability). The agreement, overlap and regret cover the
+    contexts the backend answered itself (none: null / "-"); the latency covers all.
+    Options for exact (--option exact.KEY=VALUE) apply to the reference as well. On a
+    graph with no context inputs the N runs are repeats.
     """
     import numpy as np
 
@@ -331,12 +344,14 @@ def compare_backends(
             raise UserError(
                 f"unknown backend {n!r}; known backends: {', '.join(sorted(pgm.BACKENDS))}"
             )
-    per_backend: dict[str, dict[str, Any]] = {n: {} for n in names}
+    # exact is always configurable: it is the reference even when not listed
+    per_backend: dict[str, dict[str, Any]] = {n: {} for n in [*names, "exact"]}
     for item in options:
         be_name, opt, text = split_scoped_option(item, "BACKEND")
         if be_name not in per_backend:
             raise UserError(
-                f"--option: expected BACKEND.KEY=VALUE for a listed backend, got {item!r}"
+                "--option: expected BACKEND.KEY=VALUE for a listed backend or exact "
+                f"(the reference), got {item!r}"
             )
         per_backend[be_name][opt] = parse_option_value(text)
     bounds = {c: _PRESET_CONTEXT_RANGES.get(c, (0.0, 1.0)) for c in graph.contexts}
@@ -353,37 +368,14 @@ def compare_backends(
         {c: float(rng.uniform(lo, hi)) for c, (lo, hi) in bounds.items()}
         for _ in range(num_contexts)
     ]
-    exact = pgm.make_backend("exact")
-    references = [pgm.infer(graph, c, top_k, exact, evidence=evidence) for c in contexts]
-    rows = []
-    for n in names:
-        be = pgm.make_backend(n, **per_backend[n])
-        agree, overlap, regret, times = [], [], [], []
-        error = None
-        for c, ref in zip(contexts, references):
-            try:
-                t0 = time.perf_counter()
-                res = pgm.infer(graph, c, top_k, be, evidence=evidence)
-                times.append((time.perf_counter() - t0) * 1e3)
-            except ValueError as exc:
-                error = " ".join(str(exc).split())
-                break
-            agree.append(bool(np.array_equal(res.indices[0], ref.indices[0])))
-            ref_set = {tuple(r) for r in ref.indices}
-            overlap.append(len(ref_set & {tuple(r) for r in res.indices}) / len(ref_set))
-            regret.append(float(ref.log_potentials[0] - res.log_potentials[0]))
-        row: dict[str, Any] = {"backend": n, "options": per_backend[n]}
-        if error is not None:
-            row["error"] = error
-        else:
-            row.update(
-                top1_agreement=float(np.mean(agree)),
-                topk_overlap=float(np.mean(overlap)),
-                top1_regret=float(np.mean(regret)),
-                top1_regret_max=float(np.max(regret)),
-                median_ms=float(np.median(times)),
-            )
-        rows.append(row)
+    exact = pgm.make_backend("exact", **per_backend["exact"])
+    try:
+        references = [pgm.infer(graph, c, top_k, exact, evidence=evidence) for c in contexts]
+    except pgm.MemoryBudgetError as exc:
+        raise UserError(f"compare-backends: the reference (exact) cannot serve: {exc}") from None
+    rows = [
+        _compare_one(graph, n, per_backend[n], contexts, references, top_k, evidence) for n in names
+    ]
     if as_json:
         emit_json(
             {
@@ -392,6 +384,7 @@ def compare_backends(
                 "top_k": top_k,
                 "seed": seed,
                 "evidence": evidence,
+                "reference": {"backend": "exact", "options": per_backend["exact"]},
                 "backends": rows,
             }
         )
@@ -399,16 +392,73 @@ def compare_backends(
     click.echo(f"{graph_name}: {num_contexts} random contexts (seed {seed}), top-{top_k}, vs exact")
     click.echo(
         f"{'backend':<10} {'top1 agree':>10} {'topk overlap':>12} {'regret':>8} "
-        f"{'max regret':>10} {'median ms':>10}"
+        f"{'max regret':>10} {'median ms':>10} {'fallbacks':>9}"
     )
     for r in rows:
         if "error" in r:
             click.echo(f"{r['backend']:<10} cannot serve: {r['error']}")
-        else:
-            click.echo(
-                f"{r['backend']:<10} {r['top1_agreement']:>10.3f} {r['topk_overlap']:>12.3f} "
-                f"{r['top1_regret']:>8.4f} {r['top1_regret_max']:>10.4f} {r['median_ms']:>10.3f}"
-            )
+            continue
+        cells = [
+            _cell(r["top1_agreement"], 10, ".3f"),
+            _cell(r["topk_overlap"], 12, ".3f"),
+            _cell(r["top1_regret"], 8, ".4f"),
+            _cell(r["top1_regret_max"], 10, ".4f"),
+            _cell(r["median_ms"], 10, ".3f"),
+            f"{r['fallbacks']:>9d}",
+        ]
+        click.echo(f"{r['backend']:<10} " + " ".join(cells))
+    if any(r.get("fallbacks") for r in rows):
+        click.echo(
+            "fallbacks: contexts where the backend found no assignment of positive "
+            "probability and exact answered; agreement and regret leave them out"
+        )
+
+
+def _cell(value: float | None, width: int, spec: str) -> str:
+    return f"{'-':>{width}}" if value is None else f"{value:>{width}{spec}}"
+
+
+def _compare_one(graph, name, options, contexts, references, top_k, evidence) -> dict[str, Any]:
+    """One row of compare-backends: ``name`` against the references, context by context.
+
+    A context where the backend fell back to exact (``stats["fallback"]``) counts in
+    ``fallbacks`` and in the latency, not in the agreement, overlap or regret: exact's
+    answer is not the backend's, and crediting it would hide that the backend found
+    nothing.
+    """
+    import numpy as np
+
+    import pgm
+
+    be = pgm.make_backend(name, **options)
+    agree, overlap, regret, times = [], [], [], []
+    fallbacks = 0
+    row: dict[str, Any] = {"backend": name, "options": options}
+    for c, ref in zip(contexts, references):
+        try:
+            t0 = time.perf_counter()
+            res = pgm.infer(graph, c, top_k, be, evidence=evidence)
+            times.append((time.perf_counter() - t0) * 1e3)
+        except ValueError as exc:
+            row["error"] = " ".join(str(exc).split())
+            return row
+        if res.stats.get("fallback") is not None:
+            fallbacks += 1
+            continue
+        agree.append(bool(np.array_equal(res.indices[0], ref.indices[0])))
+        ref_set = {tuple(r) for r in ref.indices}
+        overlap.append(len(ref_set & {tuple(r) for r in res.indices}) / len(ref_set))
+        regret.append(float(ref.log_potentials[0] - res.log_potentials[0]))
+    own = bool(agree)
+    row.update(
+        top1_agreement=float(np.mean(agree)) if own else None,
+        topk_overlap=float(np.mean(overlap)) if own else None,
+        top1_regret=float(np.mean(regret)) if own else None,
+        top1_regret_max=float(np.max(regret)) if own else None,
+        median_ms=float(np.median(times)),
+        fallbacks=fallbacks,
+    )
+    return row
 
 
 @click.command("graph")

@@ -22,6 +22,7 @@ __all__ = [
     "FormatError",
     "format_uai",
     "load_network",
+    "network_format",
     "parse_bif",
     "parse_uai",
     "read_bif",
@@ -34,18 +35,32 @@ NETWORKS = ("alarm", "asia")
 """Networks shipped as package data (bnlearn's BIF files; see pgm/data/README.md)."""
 
 
-def read_graph(path: str | Path) -> FactorGraph:
-    """Read a ``.bif`` or ``.uai`` file (optionally ``.gz``-compressed) into a graph."""
-    path = Path(path)
+def _format_suffix(path: Path) -> str:
     suffixes = [s.lower() for s in path.suffixes]
     if suffixes and suffixes[-1] == ".gz":
         suffixes = suffixes[:-1]
-    kind = suffixes[-1] if suffixes else ""
+    return suffixes[-1] if suffixes else ""
+
+
+def network_format(path: str | Path) -> str | None:
+    """``".bif"`` or ``".uai"`` when ``path`` names a network file (either optionally
+    ``.gz``-compressed), else ``None``: the one suffix rule of :func:`read_graph`, which
+    the command line follows too."""
+    kind = _format_suffix(Path(path))
+    return kind if kind in (".bif", ".uai") else None
+
+
+def read_graph(path: str | Path) -> FactorGraph:
+    """Read a ``.bif`` or ``.uai`` file (optionally ``.gz``-compressed) into a graph."""
+    path = Path(path)
+    kind = network_format(path)
     if kind == ".bif":
         return read_bif(path)
     if kind == ".uai":
         return read_uai(path)
-    raise SpecError(f"network file {path}: unknown format {kind!r} (expected .bif or .uai)")
+    raise SpecError(
+        f"network file {path}: unknown format {_format_suffix(path)!r} (expected .bif or .uai)"
+    )
 
 
 def load_network(name: str) -> FactorGraph:

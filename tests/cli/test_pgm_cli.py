@@ -605,13 +605,35 @@ def test_network_files_are_read_or_the_reader_is_named(tmp_path, capsys):
         "probability ( a ) { table 0.3, 0.7; }\n"
     )
     code, out, err = run(["infer", "--graph", str(path), "--query", "marginals", "--json"], capsys)
-    try:
-        from pgm.formats import read_graph  # noqa: F401
-    except ImportError:
-        assert code == 2 and "needs pgm.formats.read_graph" in err
-        return
-    assert code == 0
+    assert code == 0, err
     assert json.loads(out)["marginals"]["a"] == pytest.approx({"y": 0.3, "n": 0.7})
+
+
+@pytest.mark.parametrize("command", ["infer", "compare-backends"])
+def test_a_gzipped_bif_is_read_like_the_plain_file(tmp_path, capsys, command):
+    import gzip
+    from importlib import resources
+
+    asia = resources.files("pgm").joinpath("data", "asia.bif")
+    packed = tmp_path / "asia.bif.gz"
+    packed.write_bytes(gzip.compress(asia.read_bytes()))
+    args = ["--evidence", "xray=yes", "--top-k", "2", "--json"]
+    if command == "compare-backends":
+        args += ["--backends", "enumerate", "--contexts", "1"]
+    code, plain, _ = run([command, "--graph", str(asia), *args], capsys)
+    assert code == 0
+    code, out, err = run([command, "--graph", str(packed), *args], capsys)
+    assert code == 0, err
+    got, want = json.loads(out), json.loads(plain)
+    if command == "infer":
+        assert got["candidates"] == want["candidates"] and len(got["candidates"]) == 2
+    else:  # the same rows but for the latency
+
+        def untimed(rows):
+            return [{k: v for k, v in r.items() if k != "median_ms"} for r in rows]
+
+        assert untimed(got["backends"]) == untimed(want["backends"])
+        assert got["backends"][0]["top1_agreement"] == 1.0
 
 
 @pytest.mark.parametrize("how", ["png", "dot-suffix", "dot-option"])

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from pgm import SpecError, score
-from pgm.formats import FormatError, load_network, parse_bif, read_bif, read_graph
+from pgm.formats import (
+    FormatError,
+    load_network,
+    network_format,
+    parse_bif,
+    read_bif,
+    read_graph,
+)
 
 SMALL = """\
 // a comment
@@ -93,6 +100,15 @@ def test_read_graph_picks_the_reader_by_suffix(tmp_path):
         read_graph(tmp_path / "small.net")
     with pytest.raises(FileNotFoundError):
         read_bif(tmp_path / "absent.bif")
+
+
+@pytest.mark.parametrize(
+    ("name", "kind"),
+    [("a.bif", ".bif"), ("a.BIF.GZ", ".bif"), ("a.v2.uai.gz", ".uai"), ("a.uai", ".uai"),
+     ("a.json", None), ("a.json.gz", None), ("a.gz", None), ("bif", None)],
+)  # fmt: skip
+def test_network_format_is_the_suffix_rule_of_read_graph(name, kind):
+    assert network_format(name) == kind
     with pytest.raises(SpecError, match="unknown network 'cancer'; shipped networks: alarm, asia"):
         load_network("cancer")
 
