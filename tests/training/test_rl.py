@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -316,6 +317,86 @@ def test_process_workers_give_the_serial_result(tmp_path):
     a, b = _weights(tmp_path / "serial"), _weights(tmp_path / "process")
     for key in a:
         assert torch.equal(a[key], b[key]), key
+
+
+def _descendants(root: int) -> set[tuple[int, int]]:
+    """(pid, start time) of every live process below ``root`` (Linux /proc; the start
+    time tells a reused pid apart)."""
+    parent, start = {}, {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:  # ended while we looked
+            continue
+        fields = text[text.rindex(")") + 2 :].split()  # after "pid (comm) "
+        if fields[0] != "Z":
+            pid = int(stat.parent.name)
+            parent[pid], start[pid] = int(fields[1]), int(fields[19])
+    found, frontier = set(), {root}
+    while frontier:
+        frontier = {pid for pid, ppid in parent.items() if ppid in frontier} - found
+        found |= frontier
+    return {(pid, start[pid]) for pid in found}
+
+
+def _alive(processes: set[tuple[int, int]]) -> set[tuple[int, int]]:
+    alive = set()
+    for pid, started in processes:
+        try:
+            text = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2 :].split()
+        if fields[0] != "Z" and int(fields[19]) == started:
+            alive.add((pid, started))
+    return alive
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
+    ray = pytest.importorskip("ray")
+    import os
+    import threading
+    import time
+    from dataclasses import replace
+
+    summary = train_rl(_env_config(), tmp_path / "serial")
+    # every process the local cluster starts (gcs, raylet, workers) is seen while it runs
+    seen: set[tuple[int, int]] = set()
+    running = threading.Event()
+    running.set()
+
+    def watch() -> None:
+        while running.is_set():
+            seen.update(_descendants(os.getpid()))
+            time.sleep(0.2)
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        got = train_rl(replace(_env_config(), executor="ray", workers=2), tmp_path / "ray")
+    finally:
+        running.clear()
+        watcher.join()
+    a, b = _weights(tmp_path / "serial"), _weights(tmp_path / "ray")
+    assert sorted(a) == sorted(b)
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    row, want = got["log"], summary["log"]
+    assert {k: v for k, v in row.items() if k != "wall_s"} == {
+        k: v for k, v in want.items() if k != "wall_s"
+    }
+    assert (tmp_path / "ray" / "policy.safetensors").read_bytes() == (
+        tmp_path / "serial" / "policy.safetensors"
+    ).read_bytes()
+    # the runner owned the local cluster: it is shut down, its processes gone
+    assert not ray.is_initialized()
+    assert len(seen) >= 2, "the watcher saw no ray processes"
+    deadline = time.monotonic() + 10.0
+    while _alive(seen) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(seen), f"ray processes left running: {sorted(_alive(seen))}"
 
 
 @pytest.mark.slow
