@@ -96,3 +96,43 @@ def test_the_fine_tune_runs_in_the_proposed_controller():
     assert not (result.failure_reason or "").startswith("controller_error"), result.failure_reason
     assert len(result.replans) >= 3  # replanned at 1 Hz with the fine-tuned graph
     assert result.distance_m > 0.3  # and walked
+
+
+def _table_rows(text: str, first: str) -> list[list[str]]:
+    return [
+        [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in text.splitlines()
+        if line.startswith(f"| {first}")
+    ]
+
+
+def test_the_docs_comparison_is_the_benchmark_records():
+    # docs/training.md's RL table copies docs/results/benchmark_rl/{benchmark,comparison}.md
+    results = ROOT / "docs" / "results" / "benchmark_rl"
+    bench: dict[tuple[str, str, str], list[str]] = {}
+    family = ""
+    for line in (results / "benchmark.md").read_text().splitlines():
+        if line.startswith("## "):
+            family = line[3:].strip()
+        elif line.startswith("| proposed ("):
+            c = [x.strip() for x in line.strip().strip("|").split("|")]
+            bench[(family, c[1], c[0][len("proposed (") : -1])] = c
+    comparison = (results / "comparison.md").read_text()
+    tested = _table_rows(comparison, "GA+RL vs") + _table_rows(comparison, "RL vs")
+    tests = {(c[1], c[2], c[0].split(" vs ")[0]): c for c in tested}
+    docs = (ROOT / "docs" / "training.md").read_text()
+    rows = [r for f in ("flat", "boards", "ramp_along_path") for r in _table_rows(docs, f + " |")]
+    assert len(rows) == 11
+    for family, level, *success, holm, crosstrack, cot in rows:
+        models = ("GA", "GA+RL", "RL")
+        assert success == [bench[(family, level, m)][3] for m in models], (family, level)
+        assert cot.replace("**", "").split(" / ") == [
+            bench[(family, level, m)][5].split(" [")[0] for m in models
+        ]
+        for model in ("GA+RL", "RL"):
+            t = tests[(family, level, model)]
+            name = model.replace("+", " + ")
+            listed = f"{name} {t[4]} (Holm p {t[6]})"
+            assert (listed in holm.split("; ")) == (t[7] == "yes"), (family, level, model)
+            listed = f"{name} {t[8]}"
+            assert (listed in crosstrack.split("; ")) == (t[9] == "yes"), (family, level, model)
