@@ -362,7 +362,9 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
     from dataclasses import replace
 
     summary = train_rl(_env_config(), tmp_path / "serial")
-    # every process the local cluster starts (gcs, raylet, workers) is seen while it runs
+    # every process the local cluster starts (gcs, raylet, workers) is seen while it runs;
+    # those alive before (e.g. multiprocessing's resource tracker of an earlier test) are not
+    before = _descendants(os.getpid())
     seen: set[tuple[int, int]] = set()
     running = threading.Event()
     running.set()
@@ -379,6 +381,7 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
     finally:
         running.clear()
         watcher.join()
+    seen -= before
     a, b = _weights(tmp_path / "serial"), _weights(tmp_path / "ray")
     assert sorted(a) == sorted(b)
     for key in a:
