@@ -3,6 +3,8 @@ printing; a GA run is :mod:`training.ga_run`, a fit :func:`training.models.fit_p
 
 from __future__ import annotations
 
+import shlex
+import sys
 from pathlib import Path
 
 import click
@@ -119,6 +121,25 @@ def _floats(option: str, text: str | None) -> tuple[float, ...] | None:
     return values
 
 
+def ga_interrupted_message(
+    finished: list[int], checkpoint: Path, argv: list[str] | None = None
+) -> str:
+    """The one line an interrupted ``train ga`` prints: what is kept and the command that
+    continues. Before the first generation's checkpoint exists nothing can be resumed, so
+    it gives the command to run again (``--resume`` would be refused)."""
+    if not Path(checkpoint).exists():
+        args = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--resume"]
+        return (
+            "gaitgraph: interrupted; no generation done, nothing saved; run again with: "
+            f"{shlex.join(['gaitgraph', *args])}"
+        )
+    done = f"generations 0..{finished[-1]} done" if finished else "no new generation done"
+    return (
+        f"gaitgraph: interrupted; {done}, checkpoint {checkpoint}; resume with: "
+        f"{resume_command(argv)}"
+    )
+
+
 @click.command("ga")
 @click.option(
     "--cpg",
@@ -230,12 +251,7 @@ def train_ga(
         except Interrupted as exc:
             signals.acknowledge()  # first: nothing may cut the clean-up short
             bar.close()  # (the workers are stopped already: train_mapping)
-            done = f"generations 0..{finished[-1]} done" if finished else "no generation done"
-            click.echo(
-                f"gaitgraph: interrupted; {done}, checkpoint {checkpoint}; resume with: "
-                f"{resume_command()}",
-                err=True,
-            )
+            click.echo(ga_interrupted_message(finished, checkpoint), err=True)
             exit_now(exit_code(exc))  # the checkpoint is already on disk
     bar.close()
     if as_json:

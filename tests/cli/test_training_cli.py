@@ -125,3 +125,19 @@ def test_train_fit_from_the_command_line_writes_a_loadable_model(ga_reference, t
     assert fit["rows"] == 14  # 2 combinations x 7 rows
     graph = load_graph(fit["spec"])
     assert {"d", "k2", "a1", "b", "h"} <= {v.name for v in graph.variables}
+
+
+def test_an_interrupt_before_the_first_checkpoint_says_to_run_again(tmp_path):
+    from gaitgraph.commands.training_commands import ga_interrupted_message
+
+    argv = ["train", "ga", "--cpg", "proposed", "--out", str(tmp_path / "m.csv")]
+    checkpoint = tmp_path / "m.checkpoint.json"
+    message = ga_interrupted_message([], checkpoint, argv)
+    assert "nothing saved; run again with: gaitgraph train ga" in message
+    assert "--resume" not in message  # it would be refused: no checkpoint to resume
+    assert "\n" not in message
+    checkpoint.write_text("{}")
+    message = ga_interrupted_message([3, 4], checkpoint, argv)
+    assert f"generations 0..4 done, checkpoint {checkpoint}; resume with:" in message
+    assert message.endswith("--resume")
+    assert "no new generation done" in ga_interrupted_message([], checkpoint, [*argv, "--resume"])
