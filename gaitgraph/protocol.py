@@ -301,7 +301,7 @@ def inference_options(name: str, backend: str, graphs: Mapping[str, Any]) -> dic
 
 
 def default_controllers() -> list[str]:
-    """Every registered controller that exists now, except ``fixed`` (it needs params) and
+    """Every registered controller except ``fixed`` (it needs params) and
     inference controllers whose shipped model has not been trained yet."""
     from sim.control.controllers import controller_names
     from training.models import pretrained_path

@@ -183,7 +183,8 @@ class FixedController:
         return Plan(self.params, formulation=self.formulation)
 
 
-#: name -> "module:factory"; a missing module is skipped (its area has not landed yet).
+#: name -> "module:factory", imported when the controller is first made (the inference
+#: controllers pull in torch and the trained graphs; ``baseline`` needs neither).
 CONTROLLERS: Mapping[str, str] = MappingProxyType(
     {
         "baseline": "sim.control.controllers:BaselineController",
@@ -195,26 +196,20 @@ CONTROLLERS: Mapping[str, str] = MappingProxyType(
 
 
 def _resolve(name: str):
+    # a broken entry is our bug: it raises (ImportError, AttributeError), never hides
     module_name, attr = CONTROLLERS[name].split(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name == module_name:
-            return None
-        raise
-    return getattr(module, attr, None)
+    return getattr(importlib.import_module(module_name), attr)
 
 
 def controller_names() -> tuple[str, ...]:
-    """Names of the controllers available now."""
-    return tuple(name for name in CONTROLLERS if _resolve(name) is not None)
+    """Names of the registered controllers."""
+    return tuple(CONTROLLERS)
 
 
 def make_controller(name: str, options: Mapping[str, Any] | None = None) -> Controller:
     """The controller ``name`` built with ``options``; ValueError for an unknown name."""
-    factory = _resolve(name) if name in CONTROLLERS else None
-    if factory is None:
+    if name not in CONTROLLERS:
         raise ValueError(
             f"controller: unknown name {name!r}; known: {', '.join(controller_names())}"
         )
-    return factory(**dict(options or {}))
+    return _resolve(name)(**dict(options or {}))

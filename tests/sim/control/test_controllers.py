@@ -61,3 +61,13 @@ def test_registry_rejects_unknown_names_listing_the_known_ones():
 def test_fixed_controller_needs_params():
     with pytest.raises(ValueError, match="params"):
         make_controller("fixed")
+
+
+def test_every_registered_controller_resolves_to_a_factory():
+    # a typo in a registry entry raises instead of dropping the controller from the list
+    from sim.control.controllers import CONTROLLERS, _resolve
+
+    assert (
+        set(controller_names()) == set(CONTROLLERS) == {"baseline", "fixed", "kent2021", "proposed"}
+    )
+    assert all(callable(_resolve(name)) for name in CONTROLLERS)
