@@ -42,6 +42,9 @@ def test_every_package_folder_is_listed_for_the_wheel():
         for root in roots
         for init in (ROOT / root).rglob("__init__.py")
     }
+    data_folders = {name for name in listed if name.split(".")[-1] in ("data", "models")}
+    assert all((ROOT / name.replace(".", "/")).is_dir() for name in data_folders)
+    listed -= data_folders  # folders of package data, listed so setuptools ships them quietly
     assert found == listed, (
         f"not listed: {sorted(found - listed)}; listed, no folder: {sorted(listed - found)}"
     )
