@@ -104,7 +104,20 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path):
     assert r.returncode == 0, r.stderr
     recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert [rec["condition"] for rec in recs] == ["none", "weak"]
-    assert "| weak |" in (out / "table2.md").read_text()
+    table2 = (out / "table2.md").read_text()
+    assert "| weak |" in table2
+    assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
+    # `gaitgraph report` rebuilds table2.md from the records alone
+    (out / "table2.md").unlink()
+    (out / "paths_flat.png").unlink()
+    r = subprocess.run(
+        [sys.executable, "-m", "gaitgraph.cli", "report", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (out / "table2.md").read_text() == table2
     assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
 
 
