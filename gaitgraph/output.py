@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-__all__ = ["emit_json", "json_option", "to_jsonable"]
+__all__ = ["emit_json", "json_option", "progress_bar", "to_jsonable"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -32,3 +32,22 @@ def emit_json(obj: Any) -> None:
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print the result as one JSON object on stdout."
 )
+
+
+def progress_bar(**options: Any):
+    """A tqdm bar for a command's progress (``options`` are tqdm's), drawn in this process.
+
+    tqdm's default lock is a ``multiprocessing.RLock``: a named semaphore that an
+    interrupted command, which leaves with ``os._exit`` (``gaitgraph.interrupts.exit_now``),
+    never unlinks, so the resource tracker warned of a "leaked semaphore" after a Ctrl-C.
+    The bars are only drawn by the main process (workers never print one), so a thread
+    lock does the same job. (An interrupted ``train rl`` can still get that warning for
+    the process pool's own queues, once an update has finished: harmless, the tracker
+    unlinks them.)
+    """
+    import threading
+
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
+    return tqdm(**options)

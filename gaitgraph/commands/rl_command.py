@@ -11,7 +11,7 @@ from gaitgraph.interrupts import (
     resume_command,
     signals_as_interrupts,
 )
-from gaitgraph.output import emit_json, json_option
+from gaitgraph.output import emit_json, json_option, progress_bar
 
 __all__ = ["train_rl"]
 
@@ -59,10 +59,8 @@ def train_rl(graph, init, config_file, out_dir, resume, updates, executor, worke
     bars: list = []
 
     def on_start(done: int, total: int) -> None:
-        from tqdm import tqdm
-
-        bars.append(tqdm(total=total, initial=done, desc="train rl", unit="update",
-                         disable=as_json))  # fmt: skip
+        bars.append(progress_bar(total=total, initial=done, desc="train rl", unit="update",
+                                 disable=as_json))  # fmt: skip
 
     def progress(row: dict) -> None:
         bar = bars[0]

@@ -24,7 +24,7 @@ from gaitgraph.interrupts import (
     signals_as_interrupts,
 )
 from gaitgraph.options import parse_option_value, split_scoped_option
-from gaitgraph.output import emit_json, json_option
+from gaitgraph.output import emit_json, json_option, progress_bar
 from gaitgraph.protocol import TERRAINS
 
 __all__ = ["evaluate", "plot_paths", "render", "report"]
@@ -56,9 +56,7 @@ def _controller_option_items(items: tuple[str, ...]) -> dict[str, dict[str, Any]
 
 
 def _progress(total: int, label: str):
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, desc=label, file=sys.stderr, disable=None, leave=False)
+    bar = progress_bar(total=total, desc=label, file=sys.stderr, disable=None, leave=False)
 
     def update(done: int, _total: int) -> None:
         bar.update(done - bar.n)

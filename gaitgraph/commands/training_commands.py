@@ -17,7 +17,7 @@ from gaitgraph.interrupts import (
     resume_command,
     signals_as_interrupts,
 )
-from gaitgraph.output import emit_json, json_option
+from gaitgraph.output import emit_json, json_option, progress_bar
 
 __all__ = ["plot_field", "train_fit", "train_ga"]
 
@@ -218,8 +218,6 @@ def train_ga(
     """Run the genetic algorithm over every (E, B) and write the mapping CSV."""
     import json as json_module
 
-    from tqdm import tqdm
-
     from training.ga_run import ga_config, ga_files, train_mapping
     from training.rollouts import RolloutSettings
 
@@ -234,7 +232,7 @@ def train_ga(
     )
     settings = RolloutSettings(formulation=formulation, duration_s=rollout_s)
     out, checkpoint = ga_files(formulation, out_file, checkpoint, resume)
-    bar = tqdm(total=generations, unit="gen", disable=not progress or as_json, leave=False)
+    bar = progress_bar(total=generations, unit="gen", disable=not progress or as_json, leave=False)
     finished: list[int] = []
 
     def on_generation(generation: int, best: dict[str, float]) -> None:
