@@ -256,3 +256,45 @@ def test_kbest_max_product_of_a_graph_without_tables_is_its_one_assignment():
     for k in (1, 3):
         tables, plan = _plan(graph, k)
         np.testing.assert_array_equal(kbest_max_product(tables, plan), [[0]])
+
+
+@pytest.mark.parametrize("k", [2, 4, 9])
+def test_a_component_with_one_state_multiplies_the_others_lists(k):
+    # the final product of the independent parts: the pair's k-list times the 1-long
+    # list of a one-value variable's component, whose slots stay those of the k-list
+    rng = np.random.default_rng(21)
+    graph = FactorGraph(
+        [Variable("x0", [0, 1, 2]), Variable("x1", [0, 1, 2]), Variable("one", ["only"])],
+        [
+            TabularFactor("p", ["x0", "x1"], rng.normal(size=(3, 3))),
+            TabularFactor("o", ["one"], np.array([-0.5])),
+        ],
+    )
+    last = _plan(graph, k)[1].buckets[-1]
+    assert last.var < 0 and len(last.listed) == 1 and last.merges[-1].pairs is None
+    got = infer(graph, None, k, "exact")
+    _same(got, infer(graph, None, k, "enumerate"))
+    assert len(got) == k
+
+
+def test_slots_carried_from_a_merge_over_part_of_the_clique_equal_enumerate():
+    # v's bucket (clique a, b, v): the lists of x1 and x2 over (a, v) are merged first
+    # (90,000 × 4 pair entries, too wide to be split off as a product), so their slots,
+    # laid out over (a, v) only, are carried into the merge with z's list over (a, b, v)
+    rng = np.random.default_rng(22)
+    sizes = {"z": 2, "x1": 2, "x2": 2, "v": 300, "a": 300, "b": 2}  # z before v
+    scopes = [("a", "v"), ("b", "v"), ("a", "b"), ("x1", "a"), ("x1", "v"), ("x2", "a")]
+    scopes += [("x2", "v"), ("z", "a"), ("z", "b"), ("z", "v")]
+    graph = FactorGraph(
+        [Variable(n, list(range(s))) for n, s in sizes.items()],
+        [
+            TabularFactor("".join(s), list(s), rng.normal(size=(sizes[s[0]], sizes[s[1]])))
+            for s in scopes
+        ],
+    )
+    tables, plan = _plan(graph, 5)
+    bucket = next(b for b in plan.buckets if b.var == 3)  # v
+    assert bucket.clique == (4, 5, 3) and len(bucket.listed) == 3
+    wide = [m for m in bucket.merges if m.pairs is not None and m.union == {3, 4}]
+    assert wide and 300 * 300 * wide[0].width > BLOCK_ENTRIES
+    _same(infer(graph, None, 5, "exact"), infer(graph, None, 5, "enumerate"))
