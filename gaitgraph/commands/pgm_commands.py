@@ -1,8 +1,9 @@
-"""``gaitgraph infer``, ``gaitgraph compare-backends`` and ``gaitgraph plot graph`` (SPEC §8)."""
+"""``gaitgraph infer``, ``gaitgraph compare-backends`` and ``gaitgraph plot graph`` (SPEC §8):
+reading the options (graph, evidence, contexts) and printing; the comparison with exact
+inference is :mod:`gaitgraph.backend_comparison`."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -207,11 +208,10 @@ def infer(
     if query == "marginals":
         _print_marginals(graph, context, evidence, backend, _parse_options(options), as_json)
         return
+    from gaitgraph.backend_comparison import timed_ms
+
     be = pgm.make_backend(backend, **_parse_options(options))
-    pgm.infer(graph, context, top_k, be, evidence=evidence)
-    t0 = time.perf_counter()
-    result = pgm.infer(graph, context, top_k, be, evidence=evidence)
-    elapsed_ms = (time.perf_counter() - t0) * 1e3
+    result, elapsed_ms = timed_ms(lambda: pgm.infer(graph, context, top_k, be, evidence=evidence))
     data = result.to_dict()
     # the backend found nothing of positive probability and the candidates are exact's
     # (pgm.infer's fallback): said, never passed off as the backend's own answer
@@ -257,11 +257,12 @@ def _print_marginals(graph, context, evidence, backend, options, as_json) -> Non
             f"--query marginals --backend {backend}: no option {bad[0]!r} "
             f"(options: {', '.join(sorted(allowed[backend]))})"
         )
+    from gaitgraph.backend_comparison import timed_ms
+
     method = MARGINAL_METHODS[backend]
-    pgm.marginals(graph, context, evidence, method=method, **options)
-    t0 = time.perf_counter()
-    result = pgm.marginals(graph, context, evidence, method=method, **options)
-    elapsed_ms = (time.perf_counter() - t0) * 1e3
+    result, elapsed_ms = timed_ms(
+        lambda: pgm.marginals(graph, context, evidence, method=method, **options)
+    )
     data = result.to_dict(graph)
     if as_json:
         emit_json({**data, "elapsed_ms": elapsed_ms})
@@ -332,9 +333,8 @@ def compare_backends(
     Options for exact (--option exact.KEY=VALUE) apply to the reference as well. On a
     graph with no context inputs the N runs are repeats.
     """
-    import numpy as np
-
     import pgm
+    from gaitgraph.backend_comparison import compare_with_exact, random_contexts
 
     graph = load_cli_graph(graph_name, weights)
     evidence = parse_evidence(evidence_items, graph)
@@ -363,19 +363,9 @@ def compare_backends(
                 f"--context-range: expected NAME=LO:HI for a graph context, got {item!r}"
             )
         bounds[name] = (_number(lo, "--context-range"), _number(hi, "--context-range"))
-    rng = np.random.default_rng(seed)
-    contexts = [
-        {c: float(rng.uniform(lo, hi)) for c, (lo, hi) in bounds.items()}
-        for _ in range(num_contexts)
-    ]
-    exact = pgm.make_backend("exact", **per_backend["exact"])
-    try:
-        references = [pgm.infer(graph, c, top_k, exact, evidence=evidence) for c in contexts]
-    except pgm.MemoryBudgetError as exc:
-        raise UserError(f"compare-backends: the reference (exact) cannot serve: {exc}") from None
-    rows = [
-        _compare_one(graph, n, per_backend[n], contexts, references, top_k, evidence) for n in names
-    ]
+    contexts = random_contexts(bounds, num_contexts, seed)
+    compared = [(n, per_backend[n]) for n in names]
+    rows = compare_with_exact(graph, compared, contexts, top_k, evidence, per_backend["exact"])
     if as_json:
         emit_json(
             {
@@ -416,49 +406,6 @@ def compare_backends(
 
 def _cell(value: float | None, width: int, spec: str) -> str:
     return f"{'-':>{width}}" if value is None else f"{value:>{width}{spec}}"
-
-
-def _compare_one(graph, name, options, contexts, references, top_k, evidence) -> dict[str, Any]:
-    """One row of compare-backends: ``name`` against the references, context by context.
-
-    A context where the backend fell back to exact (``stats["fallback"]``) counts in
-    ``fallbacks`` and in the latency, not in the agreement, overlap or regret: exact's
-    answer is not the backend's, and crediting it would hide that the backend found
-    nothing.
-    """
-    import numpy as np
-
-    import pgm
-
-    be = pgm.make_backend(name, **options)
-    agree, overlap, regret, times = [], [], [], []
-    fallbacks = 0
-    row: dict[str, Any] = {"backend": name, "options": options}
-    for c, ref in zip(contexts, references):
-        try:
-            t0 = time.perf_counter()
-            res = pgm.infer(graph, c, top_k, be, evidence=evidence)
-            times.append((time.perf_counter() - t0) * 1e3)
-        except ValueError as exc:
-            row["error"] = " ".join(str(exc).split())
-            return row
-        if res.stats.get("fallback") is not None:
-            fallbacks += 1
-            continue
-        agree.append(bool(np.array_equal(res.indices[0], ref.indices[0])))
-        ref_set = {tuple(r) for r in ref.indices}
-        overlap.append(len(ref_set & {tuple(r) for r in res.indices}) / len(ref_set))
-        regret.append(float(ref.log_potentials[0] - res.log_potentials[0]))
-    own = bool(agree)
-    row.update(
-        top1_agreement=float(np.mean(agree)) if own else None,
-        topk_overlap=float(np.mean(overlap)) if own else None,
-        top1_regret=float(np.mean(regret)) if own else None,
-        top1_regret_max=float(np.max(regret)) if own else None,
-        median_ms=float(np.median(times)),
-        fallbacks=fallbacks,
-    )
-    return row
 
 
 @click.command("graph")

@@ -1,7 +1,10 @@
-"""``gaitgraph train ga|fit`` and ``gaitgraph plot field``."""
+"""``gaitgraph train ga|fit`` and ``gaitgraph plot field``: options, SIGINT/SIGTERM and
+printing; a GA run is :mod:`training.ga_run`, a fit :func:`training.models.fit_preset`."""
 
 from __future__ import annotations
 
+import shlex
+import sys
 from pathlib import Path
 
 import click
@@ -118,6 +121,25 @@ def _floats(option: str, text: str | None) -> tuple[float, ...] | None:
     return values
 
 
+def ga_interrupted_message(
+    finished: list[int], checkpoint: Path, argv: list[str] | None = None
+) -> str:
+    """The one line an interrupted ``train ga`` prints: what is kept and the command that
+    continues. Before the first generation's checkpoint exists nothing can be resumed, so
+    it gives the command to run again (``--resume`` would be refused)."""
+    if not Path(checkpoint).exists():
+        args = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--resume"]
+        return (
+            "gaitgraph: interrupted; no generation done, nothing saved; run again with: "
+            f"{shlex.join(['gaitgraph', *args])}"
+        )
+    done = f"generations 0..{finished[-1]} done" if finished else "no new generation done"
+    return (
+        f"gaitgraph: interrupted; {done}, checkpoint {checkpoint}; resume with: "
+        f"{resume_command(argv)}"
+    )
+
+
 @click.command("ga")
 @click.option(
     "--cpg",
@@ -195,41 +217,23 @@ def train_ga(
 ) -> None:
     """Run the genetic algorithm over every (E, B) and write the mapping CSV."""
     import json as json_module
-    import time
 
     from tqdm import tqdm
 
-    from cpg import DEFAULT_DOMAINS
-    from training.ga import (
-        TRAINING_BEHAVIOURS,
-        TRAINING_ENVIRONMENTS,
-        GAConfig,
-        checkpoint_path,
-        run_ga,
-    )
-    from training.mapping import mapping_path, mapping_rows, write_mapping
-    from training.plots import plot_convergence
-    from training.rollouts import RolloutSettings, SimEvaluator
+    from training.ga_run import ga_config, ga_files, train_mapping
+    from training.rollouts import RolloutSettings
 
-    config = GAConfig(
-        formulation=formulation,
-        domains={k: tuple(v) for k, v in DEFAULT_DOMAINS.items()},
-        population=population,
-        generations=generations,
-        rows_per_combination=rows_per_combination,
-        seed=seed,
-        environments=_floats("--environments", environments) or TRAINING_ENVIRONMENTS,
-        behaviours=_floats("--behaviours", behaviours) or TRAINING_BEHAVIOURS,
-        fixed={"d": 2.0} if formulation == "legacy" else {},
+    config = ga_config(
+        formulation,
+        population,
+        generations,
+        rows_per_combination,
+        seed,
+        _floats("--environments", environments),
+        _floats("--behaviours", behaviours),
     )
     settings = RolloutSettings(formulation=formulation, duration_s=rollout_s)
-    out = Path(out_file) if out_file else mapping_path(formulation)
-    checkpoint = Path(checkpoint) if checkpoint else checkpoint_path(out)
-    if checkpoint.exists() and not resume:
-        raise UserError(
-            f"--checkpoint {checkpoint} already exists: add --resume to continue that run, or "
-            "give another --checkpoint (or --out)"
-        )
+    out, checkpoint = ga_files(formulation, out_file, checkpoint, resume)
     bar = tqdm(total=generations, unit="gen", disable=not progress or as_json, leave=False)
     finished: list[int] = []
 
@@ -238,63 +242,18 @@ def train_ga(
         bar.update(1)
         bar.set_postfix(best=f"{max(best.values()):.2f}")
 
-    started = time.perf_counter()
-    evaluator = SimEvaluator(settings, executor, workers, ray_address)
     with signals_as_interrupts() as signals:
         try:
-            result = run_ga(config, evaluator, checkpoint, resume, on_generation)
+            summary = train_mapping(
+                config, settings, out, checkpoint, resume, executor, workers, ray_address,
+                curves, on_generation,
+            )  # fmt: skip
         except Interrupted as exc:
             signals.acknowledge()  # first: nothing may cut the clean-up short
-            evaluator.runner.terminate()
-            bar.close()
-            done = f"generations 0..{finished[-1]} done" if finished else "no generation done"
-            click.echo(
-                f"gaitgraph: interrupted; {done}, checkpoint {checkpoint}; resume with: "
-                f"{resume_command()}",
-                err=True,
-            )
+            bar.close()  # (the workers are stopped already: train_mapping)
+            click.echo(ga_interrupted_message(finished, checkpoint), err=True)
             exit_now(exit_code(exc))  # the checkpoint is already on disk
-        except BaseException:
-            evaluator.runner.terminate()
-            raise
-        else:
-            evaluator.runner.close()
     bar.close()
-    wall = time.perf_counter() - started
-    rows = mapping_rows(result)
-    from sim.client import SimSettings
-
-    provenance = {
-        "command": "gaitgraph train ga",
-        "config": config.to_json(),
-        "rollout": {
-            "duration_s": settings.duration_s,
-            "formulation": formulation,
-            "fitness_weights": settings.weights.__dict__,
-        },
-        "sim": SimSettings().__dict__,
-        "executor": executor,
-        "wall_s_this_run": wall,
-        "rollouts_this_run": evaluator.rollouts,
-        "sim_seconds_this_run": evaluator.sim_seconds,
-        "resumed": resume,
-        "best_per_generation": result.best_per_generation,
-    }
-    csv_path, prov_path = write_mapping(rows, out, provenance)
-    if curves:
-        plot_convergence(
-            result.best_per_generation,
-            curves,
-            title=f"GA best fitness per generation ({formulation} CPG)",
-        )
-    summary = {
-        "mapping": str(csv_path),
-        "provenance": str(prov_path),
-        "rows": len(rows),
-        "wall_s": wall,
-        "rollouts": evaluator.rollouts,
-        "checkpoint": str(checkpoint),
-    }
     if as_json:
         emit_json(summary)
     else:

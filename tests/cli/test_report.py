@@ -54,7 +54,7 @@ def test_table1_has_the_paper_layout():
 
 def test_table1_intervals_are_wilson_and_a_seeded_bootstrap():
     from gaitgraph.report import table1_intervals_markdown
-    from sim.intervals import wilson
+    from sim.evaluation.intervals import wilson
 
     recs = [_rec("proposed", "1", "flat", e, s) for e, s in ((0.1, True), (0.3, False))] * 5
     md = table1_intervals_markdown(recs)
@@ -104,7 +104,20 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path):
     assert r.returncode == 0, r.stderr
     recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert [rec["condition"] for rec in recs] == ["none", "weak"]
-    assert "| weak |" in (out / "table2.md").read_text()
+    table2 = (out / "table2.md").read_text()
+    assert "| weak |" in table2
+    assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
+    # `gaitgraph report` rebuilds table2.md from the records alone
+    (out / "table2.md").unlink()
+    (out / "paths_flat.png").unlink()
+    r = subprocess.run(
+        [sys.executable, "-m", "gaitgraph.cli", "report", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (out / "table2.md").read_text() == table2
     assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
 
 

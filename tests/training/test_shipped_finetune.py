@@ -73,9 +73,9 @@ def _parameters(graph) -> dict[str, torch.Tensor]:
 
 
 def test_the_fine_tune_runs_in_the_proposed_controller():
-    from sim.controllers import make_controller
-    from sim.episode import EpisodeConfig, run_episode
-    from sim.paths import builtin_path
+    from sim.control.controllers import make_controller
+    from sim.episodes.rollout import EpisodeConfig, run_episode
+    from sim.world.paths import builtin_path
 
     tuned = _parameters(load_graph(SPEC))
     ga = _parameters(load_graph(pretrained_path("fig5")))

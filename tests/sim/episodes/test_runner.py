@@ -1,0 +1,128 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpg import GaitParams
+from sim.episodes.rollout import EpisodeConfig, RolloutConfig
+from sim.episodes.runner import RunFailure, Runner, run_many, simulate
+from sim.world.paths import builtin_path
+from sim.world.terrain import TerrainConfig
+
+
+def _configs():
+    tripod = GaitParams.for_gait("tripod", a1=0.1, a2=0.125)
+    return [
+        RolloutConfig(params=tripod, obstacle_height_m=0.1, duration_s=1.5, seed=1),
+        EpisodeConfig(
+            path=builtin_path(1),
+            terrain=TerrainConfig(kind="ramp_along_path"),
+            seed=2,
+            time_limit_s=1.5,
+        ),
+        RolloutConfig(params=tripod.mirrored(), duration_s=1.0, seed=3),
+    ]
+
+
+def _assert_same(results, reference):
+    assert len(results) == len(reference)
+    for got, want in zip(results, reference, strict=True):
+        assert type(got) is type(want)
+        np.testing.assert_array_equal(got.trajectory, want.trajectory)
+        assert got.contacts == want.contacts
+        assert got.failure_reason == want.failure_reason
+
+
+@pytest.fixture(scope="module")
+def serial_results():
+    return run_many(_configs(), executor="serial")
+
+
+def test_results_come_back_in_input_order(serial_results):
+    kinds = [type(r).__name__ for r in serial_results]
+    assert kinds == ["RolloutResult", "EpisodeResult", "RolloutResult"]
+    assert serial_results[2].trajectory[-1, 0] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_process_executor_gives_identical_results(serial_results):
+    progress = []
+    with Runner("process", workers=2) as runner:
+        _assert_same(runner.map(_configs(), lambda d, n: progress.append((d, n))), serial_results)
+        _assert_same(runner.map(_configs()[:1]), serial_results[:1])  # the pool is reused
+    assert progress[-1] == (3, 3)
+
+
+@pytest.mark.slow
+def test_a_recycled_pool_gives_identical_results(serial_results):
+    # runs_per_worker bounds PyBullet's per-run leak; a fresh pool per call changes nothing
+    import multiprocessing
+
+    with Runner("process", workers=1, runs_per_worker=1) as runner:
+        first = runner.map(_configs()[:2])
+        pool = runner._pool
+        second = runner.map(_configs()[2:])
+        assert runner._pool is not pool  # replaced between the calls
+        _assert_same(first + second, serial_results)
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.slow
+def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results):
+    pytest.importorskip("ray")
+    _assert_same(run_many(_configs(), executor="ray", workers=2), serial_results)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"executor": "mpi"}, "executor"), ({"workers": 0}, "workers"),
+     ({"executor": "process", "ray_address": "auto"}, "ray_address"),
+     ({"runs_per_worker": 0}, "runs_per_worker")],
+    ids=["executor", "workers", "address-without-ray", "runs-per-worker"],
+)  # fmt: skip
+def test_bad_runner_arguments_name_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        Runner(**kwargs)
+
+
+def test_imap_unordered_streams_every_result_and_records_a_failing_run(serial_results):
+    configs = _configs()
+    batch = [configs[0], {"controller": "baseline"}, configs[2]]  # the middle one raises
+    with Runner("serial") as runner:
+        got = dict(runner.imap_unordered(batch))
+    assert sorted(got) == [0, 1, 2]
+    assert isinstance(got[1], RunFailure) and got[1].reason.startswith("ValueError: simulate")
+    _assert_same([got[0], got[2]], [serial_results[0], serial_results[2]])
+    with Runner("serial") as runner, pytest.raises(RuntimeError, match="run 1 failed"):
+        runner.map(batch)
+
+
+@pytest.mark.slow
+def test_process_failures_do_not_end_the_batch_and_terminate_stops_at_once(serial_results):
+    import multiprocessing
+    import time
+
+    configs = _configs()
+    with Runner("process", workers=2) as runner:
+        got = dict(runner.imap_unordered([{"bad": 1}, configs[0]]))
+        assert isinstance(got[0], RunFailure)
+        _assert_same([got[1]], serial_results[:1])
+        long = EpisodeConfig(path=builtin_path(1), seed=4, time_limit_s=60.0)
+        stream = runner.imap_unordered([configs[2], long, long])
+        next(stream)  # the short rollout finishes; two long episodes are in flight
+        assert len(multiprocessing.active_children()) == 2
+        started = time.monotonic()
+        runner.terminate()
+        assert time.monotonic() - started < 3.0
+        # the pool's manager thread may reap a killed worker at the same moment as
+        # active_children() polls it (its waitpid then fails and it reads "alive"): allow
+        # the bookkeeping a moment, not the processes (terminate has killed them)
+        deadline = time.monotonic() + 1.0
+        while multiprocessing.active_children() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert multiprocessing.active_children() == []
+
+
+def test_simulate_rejects_other_objects():
+    with pytest.raises(ValueError, match="EpisodeConfig"):
+        simulate({"controller": "baseline"})
