@@ -188,9 +188,9 @@ class EvaluationRun:
 
         guard = deferred or contextlib.nullcontext
         conditions = bool(self.settings.conditions)
-        todo = self.todo
-        runner = Runner(self.settings.executor, self.settings.workers, self.settings.ray_address)
-        try:
+        todo, s = self.todo, self.settings
+        # an exception (an interrupt too) stops the workers without waiting: Runner.__exit__
+        with Runner(s.executor, s.workers, s.ray_address) as runner:
             configs = [ep.config for ep in todo]
             for done, (index, result) in enumerate(runner.imap_unordered(configs), 1):
                 ep = todo[index]
@@ -205,10 +205,6 @@ class EvaluationRun:
                         self.store.append(record)
                 if progress is not None:
                     progress(done, len(todo))
-        except BaseException:
-            runner.terminate()
-            raise
-        runner.close()
         return self.failed
 
     def finish(self) -> EvaluationResult:

@@ -111,13 +111,9 @@ def train_mapping(
 
     out, checkpoint = ga_files(config.formulation, out, checkpoint, resume)
     started = time.perf_counter()
-    evaluator = SimEvaluator(rollout, executor, workers, ray_address)
-    try:
+    # an interrupt (any exception) stops the workers without waiting for rollouts in flight
+    with SimEvaluator(rollout, executor, workers, ray_address) as evaluator:
         result = run_ga(config, evaluator, checkpoint, resume, on_generation)
-    except BaseException:  # an interrupt too: do not wait for the rollouts in flight
-        evaluator.runner.terminate()
-        raise
-    evaluator.runner.close()
     wall = time.perf_counter() - started
     rows = mapping_rows(result)
     provenance = {
