@@ -126,6 +126,7 @@ class Runner:
         self.ray_address = ray_address
         self._pool = None
         self._pool_runs = 0  # runs sent to the current pool
+        self._pool_size = 0  # workers of the current pool
         self._ray_owned = False
         self._saved_handlers: dict = {}  # signal handlers before ray.init
         self._remote = None
@@ -222,12 +223,15 @@ class Runner:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        if self._pool is not None and self._pool_runs >= self.runs_per_worker * self.workers:
+        # the limit counts the pool's own workers: a pool sized by a first, small call
+        # (fewer configs than workers) recycles as early per worker as a full one
+        if self._pool is not None and self._pool_runs >= self.runs_per_worker * self._pool_size:
             self._pool.shutdown(wait=True)  # every run of the last call has finished
             self._pool = None
         if self._pool is None:
+            self._pool_size = min(self.workers, max(1, len(configs)))
             self._pool = ProcessPoolExecutor(
-                max_workers=min(self.workers, max(1, len(configs))),
+                max_workers=self._pool_size,
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_ignore_sigint,
             )

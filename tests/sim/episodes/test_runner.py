@@ -68,6 +68,17 @@ def test_a_recycled_pool_gives_identical_results(serial_results):
 
 
 @pytest.mark.slow
+def test_a_pool_sized_by_a_small_call_recycles_by_its_own_workers(serial_results):
+    # one config makes a one-worker pool: its limit is runs_per_worker x 1, not x workers
+    with Runner("process", workers=2, runs_per_worker=1) as runner:
+        first = runner.map(_configs()[:1])
+        pool = runner._pool
+        second = runner.map(_configs()[1:2])
+        assert runner._pool is not pool
+        _assert_same(first + second, serial_results[:2])
+
+
+@pytest.mark.slow
 def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results):
     pytest.importorskip("ray")
     _assert_same(run_many(_configs(), executor="ray", workers=2), serial_results)
