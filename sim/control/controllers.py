@@ -14,8 +14,8 @@ members runs.
 
 Controllers are looked up by name in :data:`CONTROLLERS`, a table of
 ``name -> "module:factory"``; a factory takes the controller's options (a mapping) and
-returns the controller. Entries whose module does not exist yet are skipped, so other
-areas (issue 6: ``kent2021``, ``proposed``) add one line here.
+returns the controller; a new built-in controller is one line there (a broken entry
+raises when the controller is made).
 
 ``baseline`` (SPEC §6.7, the paper's hand-tuned controller): alternating tripod,
 ellipse (d = 2), b = h = 0.2 m and
@@ -183,8 +183,8 @@ class FixedController:
         return Plan(self.params, formulation=self.formulation)
 
 
-#: name -> "module:factory", imported when the controller is first made (the inference
-#: controllers pull in torch and the trained graphs; ``baseline`` needs neither).
+#: name -> "module:factory", resolved when the controller is made (the inference
+#: controllers load torch and their trained graph only then; ``baseline`` needs neither).
 CONTROLLERS: Mapping[str, str] = MappingProxyType(
     {
         "baseline": "sim.control.controllers:BaselineController",
