@@ -37,22 +37,12 @@ import numpy as np
 from scipy.stats import fisher_exact
 
 from gaitgraph.benchmark_report import terrain_of, write_benchmark
-from gaitgraph.episode_store import EPISODES_FILE, parse_episodes
+from gaitgraph.episode_store import read_records
+from gaitgraph.protocol import episode_key
 from sim.world.robot import RobotGeometry
 
 BOOTSTRAP_SAMPLES = 10_000
 ALPHA = 0.05
-
-
-def read_records(source: str) -> list[dict]:
-    """The records of a results folder or an episodes.jsonl[.gz] file (a torn last line
-    is left out, as ``gaitgraph report`` does)."""
-    path = Path(source)
-    if path.is_dir():  # a results folder, or a committed one (compressed)
-        plain = path / EPISODES_FILE
-        path = plain if plain.exists() else path / f"{EPISODES_FILE}.gz"
-    data = gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
-    return parse_episodes(data, path)[0]
 
 
 def cell_of(record: dict) -> tuple[str, float]:
@@ -61,7 +51,8 @@ def cell_of(record: dict) -> tuple[str, float]:
 
 
 def _episode_keys(records: list[dict]) -> set:
-    return {(r["path"], r["terrain"], r["seed"]) for r in records}
+    """The episode keys without the controller (each model is one controller)."""
+    return {episode_key(r)[1:] for r in records}
 
 
 def _holm(p_values: list[float]) -> list[float]:

@@ -21,14 +21,14 @@ import sys
 from collections import defaultdict
 
 import numpy as np
-from compare_models import read_records
 from reproduce_records import differences
 
+from gaitgraph.episode_store import read_records
 from gaitgraph.protocol import episode_key
 
 
 def by_key(source: str) -> dict[tuple, dict]:
-    return {episode_key(r): r for r in read_records(source) if "error" not in r}
+    return {episode_key(r): r for r in read_records(source)}
 
 
 def result_differences(old: dict, new: dict) -> list[str]:

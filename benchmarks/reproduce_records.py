@@ -21,8 +21,8 @@ import sys
 from collections import defaultdict
 
 import numpy as np
-from compare_models import read_records
 
+from gaitgraph.episode_store import read_records
 from gaitgraph.protocol import EvaluationSettings, episode_key, plan_episodes, read_config
 from sim.episodes.rollout import run_episode
 

@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -38,6 +39,7 @@ __all__ = [
     "order_records",
     "read_episodes",
     "parse_episodes",
+    "read_records",
     "read_manifest",
 ]
 
@@ -77,6 +79,22 @@ def parse_episodes(data: bytes, name: str | Path) -> tuple[list[dict[str, Any]],
         records.append(record)
     intact = sum(len(line) + 1 for line in complete)
     return records, intact
+
+
+def read_records(source: str | Path) -> list[dict[str, Any]]:
+    """The records of a results folder or of an ``episodes.jsonl[.gz]`` file: a folder's
+    ``episodes.jsonl``, else its ``episodes.jsonl.gz`` (the committed results are
+    compressed). A torn last line is left out, as ``gaitgraph report`` does."""
+    path = Path(source)
+    if path.is_dir():
+        plain = path / EPISODES_FILE
+        path = plain if plain.exists() else path / f"{EPISODES_FILE}.gz"
+    if not path.is_file():
+        raise UserError(f"{source}: no {EPISODES_FILE} (or {EPISODES_FILE}.gz) there")
+    data = path.read_bytes()
+    if path.suffix == ".gz":
+        data = gzip.decompress(data)
+    return parse_episodes(data, path)[0]
 
 
 def read_manifest(directory: str | Path) -> dict[str, Any] | None:

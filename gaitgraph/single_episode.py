@@ -15,7 +15,6 @@ Distances in m, times in s (simulated unless named wall).
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from pathlib import Path as FilePath
@@ -24,7 +23,7 @@ from typing import Any
 from gaitgraph.errors import UserError
 from gaitgraph.protocol import EvaluationSettings, inference_options, load_paths, plan_episodes
 
-__all__ = ["plot_result_paths", "read_result_lines", "render_planned_episode", "run_demo"]
+__all__ = ["plot_result_paths", "render_planned_episode", "run_demo"]
 
 
 def run_demo(
@@ -112,24 +111,6 @@ def render_planned_episode(
         "crosstrack_mean_m": result.crosstrack_mean_m,
         "sim_s": result.timings["sim_s"],
     }
-
-
-def read_result_lines(results: str | FilePath) -> list[dict[str, Any]]:
-    """Every record of an ``episodes.jsonl`` (or of the one in a folder); a line that is
-    not JSON, a torn last one included, is refused naming it (:class:`UserError`)."""
-    file = FilePath(results)
-    if file.is_dir():
-        file = file / "episodes.jsonl"
-    records = []
-    with open(file) as fh:
-        for number, line in enumerate(fh, start=1):
-            if not line.strip():
-                continue
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError as exc:
-                raise UserError(f"--results {file}: line {number} is not JSON") from exc
-    return records
 
 
 def plot_result_paths(

@@ -274,9 +274,10 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
 @json_option
 def plot_paths(results, path_text, path_file, controller, terrain, out_file, as_json) -> None:
     """Draw a desired path and the executed paths of episodes (desired vs executed)."""
-    from gaitgraph.single_episode import plot_result_paths, read_result_lines
+    from gaitgraph.episode_store import read_records
+    from gaitgraph.single_episode import plot_result_paths
 
-    records = read_result_lines(results) if results is not None else []
+    records = read_records(results) if results is not None else []
     summary = plot_result_paths(
         records, out_file, _split(path_text) if path_text else None, path_file,
         controller, terrain,

@@ -87,3 +87,18 @@ def test_an_episode_that_raised_is_noted_apart_and_stays_missing(tmp_path):
                      "condition": "none", "seed": 1, "error": "RuntimeError: boom"}  # fmt: skip
     with EpisodeStore.open(tmp_path, SETTINGS, PLAN, resume=True) as store:
         assert not store.has(_key("proposed", 1))  # --resume runs it again
+
+
+def test_read_records_reads_a_committed_compressed_folder_and_names_a_missing_one(tmp_path):
+    from pathlib import Path
+
+    from gaitgraph.episode_store import read_records
+
+    folder = Path(__file__).resolve().parents[2] / "docs" / "results" / "paper"
+    assert not (folder / "episodes.jsonl").exists()  # committed results hold only the .gz
+    records = read_records(folder)
+    assert len(records) == 360 and records == read_records(folder / "episodes.jsonl.gz")
+    (tmp_path / "episodes.jsonl").write_text('{"a": 1}\n{"a": 2}\n{"a"')  # torn last line
+    assert read_records(tmp_path) == [{"a": 1}, {"a": 2}]
+    with pytest.raises(UserError, match="no episodes.jsonl"):
+        read_records(tmp_path / "empty")

@@ -118,15 +118,12 @@ def test_read_results_drops_a_torn_line_and_write_results_rebuilds(reference, tm
 
 
 def test_plot_result_paths_and_render_planned_episode(reference, tmp_path):
-    from gaitgraph.single_episode import (
-        plot_result_paths,
-        read_result_lines,
-        render_planned_episode,
-    )
+    from gaitgraph.episode_store import read_records
+    from gaitgraph.single_episode import plot_result_paths, render_planned_episode
     from sim.episodes.render import RenderSettings
 
     path_file, ref_out, _ = reference
-    records = read_result_lines(ref_out)
+    records = read_records(ref_out)
     summary = plot_result_paths(records, tmp_path / "p.png", terrain="flat")
     assert summary["episodes"] == 2 and summary["path"] == "short"
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
