@@ -156,7 +156,15 @@ def plot_result_paths(
             )
         desired = [Path(names[0], np.asarray(records[0]["path_xy"], dtype=float))]
     trajectories = [np.asarray(r["trajectory"], dtype=float) for r in records]
+    # one legend entry per episode while the 10-colour cycle tells them apart; beyond
+    # that the legend would fill the figure (matplotlib's layout collapses): one entry
     labels = [f"{r['controller']} {r['terrain']} seed {r['seed']}" for r in records]
     title = f"path {desired[0].name}"
-    draw(desired[0], trajectories, out_file, title=title, labels=labels or None)
+    draw(
+        desired[0],
+        trajectories,
+        out_file,
+        title=title,
+        labels=labels if 0 < len(labels) <= 10 else None,
+    )
     return {"out": str(out_file), "path": desired[0].name, "episodes": len(records)}

@@ -142,3 +142,14 @@ def test_the_python_blocks_of_docs_evaluation_run(tmp_path, monkeypatch, run_doc
     namespace = run_doc_blocks(DOCS / "evaluation.md")
     assert namespace["more"].episodes == 4
     assert len((tmp_path / "results/tiny/episodes.jsonl").read_text().splitlines()) == 4
+
+
+def test_plot_result_paths_of_many_episodes_keeps_its_layout(tmp_path):
+    # 60 episodes: one legend entry each would fill the figure (matplotlib warns, an error here)
+    from gaitgraph.episode_store import read_records
+    from gaitgraph.single_episode import plot_result_paths
+
+    records = read_records(Path(__file__).resolve().parents[2] / "docs" / "results" / "paper")
+    summary = plot_result_paths(records, tmp_path / "many.png", paths=["1"], terrain="flat")
+    assert summary["episodes"] == 60
+    assert (tmp_path / "many.png").read_bytes()[:4] == b"\x89PNG"
