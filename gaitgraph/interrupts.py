@@ -17,7 +17,14 @@ import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
-__all__ = ["Interrupted", "exit_code", "exit_now", "resume_command", "signals_as_interrupts"]
+__all__ = [
+    "Interrupted",
+    "exit_code",
+    "exit_now",
+    "rerun_command",
+    "resume_command",
+    "signals_as_interrupts",
+]
 
 
 class Interrupted(KeyboardInterrupt):
@@ -135,3 +142,10 @@ def resume_command(argv: Sequence[str] | None = None, extra: Sequence[str] = ())
     if "--resume" not in args:
         args.append("--resume")
     return shlex.join(["gaitgraph", *args, *extra])
+
+
+def rerun_command(argv: Sequence[str] | None = None) -> str:
+    """The command line that was run, without ``--resume`` (for a run that saved nothing
+    to resume from), quoted for a POSIX shell."""
+    args = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--resume"]
+    return shlex.join(["gaitgraph", *args])

@@ -3,8 +3,6 @@ printing; a GA run is :mod:`training.ga_run`, a fit :func:`training.models.fit_p
 
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 
 import click
@@ -14,6 +12,7 @@ from gaitgraph.interrupts import (
     Interrupted,
     exit_code,
     exit_now,
+    rerun_command,
     resume_command,
     signals_as_interrupts,
 )
@@ -128,10 +127,9 @@ def ga_interrupted_message(
     continues. Before the first generation's checkpoint exists nothing can be resumed, so
     it gives the command to run again (``--resume`` would be refused)."""
     if not Path(checkpoint).exists():
-        args = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--resume"]
         return (
             "gaitgraph: interrupted; no generation done, nothing saved; run again with: "
-            f"{shlex.join(['gaitgraph', *args])}"
+            f"{rerun_command(argv)}"
         )
     done = f"generations 0..{finished[-1]} done" if finished else "no new generation done"
     return (
