@@ -51,21 +51,18 @@ def benchmark_variants(env: dict, base: Path) -> dict:
     from dataclasses import asdict
 
     from gaitgraph.benchmark import parse_benchmark, terrain_cells
+    from gaitgraph.protocol import read_config
 
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     env = dict(env)
     file = base / str(env.pop("benchmark"))
     if "variants" in env or "paths" in env or "terrains" in env:
         raise UserError("[rl.env]: give benchmark, or variants / paths x terrains, not both")
     if not file.is_file():
         raise UserError(f"[rl.env] benchmark: no such file: {file}")
-    try:
-        table = tomllib.loads(file.read_text(encoding="utf-8")).get("evaluate", {})
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UserError(f"[rl.env] benchmark {file}: not valid TOML ({exc})") from None
+    try:  # the evaluate reader: a typo in the benchmark file is named, not ignored
+        table = read_config(file)
+    except UserError as exc:
+        raise UserError(f"[rl.env] benchmark: {exc}") from None
     if "benchmark" not in table:
         raise UserError(f"[rl.env] benchmark {file}: no [evaluate.benchmark] table")
     cells = terrain_cells(parse_benchmark(table["benchmark"], f"{file}: [evaluate.benchmark]"))
