@@ -56,7 +56,12 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="of the choice of episodes")
     args = parser.parse_args()
     table = read_config(args.config)  # its [evaluate] table
-    graphs = dict(item.split("=", 1) for item in args.graph)
+    graphs = {}
+    for item in args.graph:
+        controller, sep, file = item.partition("=")
+        if not sep or not controller or not file:
+            parser.error(f"--graph: expected CONTROLLER=FILE, got {item!r}")
+        graphs[controller] = file
     controllers = tuple(args.controllers.split(",")) if args.controllers else None
     settings = EvaluationSettings.from_table(table, controllers=controllers, graphs=graphs)
     planned = {ep.key: ep for ep in plan_episodes(settings)}
