@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.control.control_step import ControlKernel
 from sim.world.kinematics import LegKinematics, oscillators_to_joints
 from sim.world.robot import RobotModel
 
@@ -123,8 +124,6 @@ class GaitDriver:
         self._joint_states = pybullet.getJointStates
         self._step_simulation = pybullet.stepSimulation
         self._physics_dt = float(client.getPhysicsEngineParameters()["fixedTimeStep"])
-        from sim.control.control_step import ControlKernel
-
         self._kernel = ControlKernel(kinematics, self.dt)
         self.command_log: list | None = None  # if a list: every step's (18,) targets (benchmarks)
 
