@@ -290,15 +290,23 @@ def _env_config(**kw) -> RLConfig:
                     ppo=PPOConfig(**{**settings, **kw}))  # fmt: skip
 
 
-def test_fine_tune_in_the_path_following_env(tmp_path):
+@pytest.fixture(scope="module")
+def serial_env_run(tmp_path_factory):
+    """One serial fine-tune in the env (its folder, its summary): the reference the
+    process and ray executors are compared with."""
+    folder = tmp_path_factory.mktemp("rl_serial")
+    return folder, train_rl(_env_config(), folder)
+
+
+def test_fine_tune_in_the_path_following_env(serial_env_run):
     from sim.control.inference_controllers import make_proposed
     from training.models import load_pretrained
 
-    summary = train_rl(_env_config(), tmp_path)
+    folder, summary = serial_env_run
     row = summary["log"]
     assert row["episodes"] == 2 and row["decisions"] == 6  # 3 decisions of 1 s each
     shipped = {f.name: f for f in load_pretrained("fig5").neural_factors()}
-    tuned = make_proposed(graph_file=str(tmp_path / "policy.json")).graph
+    tuned = make_proposed(graph_file=str(folder / "policy.json")).graph
     moved = [
         not torch.equal(a, b)
         for f in tuned.neural_factors()
@@ -308,13 +316,11 @@ def test_fine_tune_in_the_path_following_env(tmp_path):
 
 
 @pytest.mark.slow
-def test_process_workers_give_the_serial_result(tmp_path):
-    train_rl(_env_config(), tmp_path / "serial")
-    config = _env_config()
+def test_process_workers_give_the_serial_result(serial_env_run, tmp_path):
     from dataclasses import replace
 
-    train_rl(replace(config, executor="process", workers=2), tmp_path / "process")
-    a, b = _weights(tmp_path / "serial"), _weights(tmp_path / "process")
+    train_rl(replace(_env_config(), executor="process", workers=2), tmp_path / "process")
+    a, b = _weights(serial_env_run[0]), _weights(tmp_path / "process")
     for key in a:
         assert torch.equal(a[key], b[key]), key
 
@@ -354,14 +360,14 @@ def _alive(processes: set[tuple[int, int]]) -> set[tuple[int, int]]:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
-def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
+def test_ray_executor_gives_the_serial_result_and_leaves_no_process(serial_env_run, tmp_path):
     ray = pytest.importorskip("ray")
     import os
     import threading
     import time
     from dataclasses import replace
 
-    summary = train_rl(_env_config(), tmp_path / "serial")
+    serial, summary = serial_env_run
     # every process the local cluster starts (gcs, raylet, workers) is seen while it runs;
     # those alive before (e.g. multiprocessing's resource tracker of an earlier test) are not
     before = _descendants(os.getpid())
@@ -382,7 +388,7 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
         running.clear()
         watcher.join()
     seen -= before
-    a, b = _weights(tmp_path / "serial"), _weights(tmp_path / "ray")
+    a, b = _weights(serial), _weights(tmp_path / "ray")
     assert sorted(a) == sorted(b)
     for key in a:
         assert torch.equal(a[key], b[key]), key
@@ -391,12 +397,12 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(tmp_path):
         k: v for k, v in want.items() if k != "wall_s"
     }
     assert (tmp_path / "ray" / "policy.safetensors").read_bytes() == (
-        tmp_path / "serial" / "policy.safetensors"
+        serial / "policy.safetensors"
     ).read_bytes()
     # the runner owned the local cluster: it is shut down, its processes gone
     assert not ray.is_initialized()
     assert len(seen) >= 2, "the watcher saw no ray processes"
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + 30.0  # ray's shutdown alone took 5-7 s under load
     while _alive(seen) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not _alive(seen), f"ray processes left running: {sorted(_alive(seen))}"
