@@ -47,9 +47,20 @@ def test_random_contexts_are_seeded_and_inside_their_ranges():
 
 
 def test_timed_ms_times_the_second_call():
-    calls = []
-    result, ms = timed_ms(lambda: calls.append(1) or len(calls))
-    assert result == 2 and len(calls) == 2 and ms >= 0.0
+    import time
+
+    exits = []
+
+    def call() -> int:
+        time.sleep(0.02)  # each call lasts >= 20 ms
+        exits.append(time.perf_counter())
+        return len(exits)
+
+    result, ms = timed_ms(call)
+    end = time.perf_counter()
+    assert result == 2 and len(exits) == 2
+    assert ms >= 20.0  # the timed call's own sleep
+    assert ms <= (end - exits[0]) * 1e3  # nothing before the first call ended is timed
 
 
 def test_rl_config_applies_the_command_lines_overrides():

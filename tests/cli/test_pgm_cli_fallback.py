@@ -126,8 +126,9 @@ def test_compare_backends_counts_fallbacks_per_context(tmp_path, cli_main):
     assert code == 0
     (row,) = json.loads(out)["backends"]
     # the same contexts as the command draws them (u uniform on its default range [0, 1])
-    rng = np.random.default_rng(seed)
-    u = np.array([rng.uniform(0.0, 1.0) for _ in range(n)])
+    from gaitgraph.backend_comparison import random_contexts
+
+    u = np.array([c["u"] for c in random_contexts({"u": (0.0, 1.0)}, n, seed)])
     expected = int(np.sum(u < 0.5))
     assert 0 < expected < n  # both kinds of context occur, or the test proves little
     assert row["fallbacks"] == expected

@@ -76,7 +76,7 @@ def test_table2_rows_are_conditions():
     assert "| weak actuators | 0.40 m (0) |" in md
 
 
-def test_evaluate_with_fault_conditions_writes_table2(tmp_path):
+def test_evaluate_with_fault_conditions_writes_table2(tmp_path, cli_main):
     cfg = tmp_path / "faults.toml"
     cfg.write_text(
         '[evaluate]\ncontrollers = ["baseline"]\npaths = [1]\nterrains = ["flat"]\n'
@@ -110,13 +110,8 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path):
     # `gaitgraph report` rebuilds table2.md from the records alone
     (out / "table2.md").unlink()
     (out / "paths_flat.png").unlink()
-    r = subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "report", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr
+    code, _, err = cli_main("report", str(out))
+    assert code == 0, err
     assert (out / "table2.md").read_text() == table2
     assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
 
