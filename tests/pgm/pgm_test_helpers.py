@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgm import FactorGraph
+from pgm import FactorGraph, evaluate
 
-__all__ = ["brute_force_joint", "random_evidence"]
+__all__ = ["assert_same_candidates", "brute_force_joint", "kbest_plan_of", "random_evidence"]
 
 
 def brute_force_joint(tables) -> np.ndarray:
@@ -35,3 +35,19 @@ def random_evidence(graph: FactorGraph, seed: int, count: int) -> dict:
         ]
         for i in sorted(int(c) for c in chosen)
     }
+
+
+def kbest_plan_of(graph: FactorGraph, k: int, evidence=None):
+    """``(tables, plan)``: the graph's tables at no context with ``evidence`` observed, and
+    the k-best plan ``exact`` makes for them along the graph's elimination order."""
+    from pgm.infer.kbest_plan import plan_kbest
+
+    tables = evaluate(graph, None).observe(graph.evidence_indices(evidence))
+    order = graph.elimination_order(tables.observed_set)
+    return tables, plan_kbest(tables.sizes, tables.axes, order, k)
+
+
+def assert_same_candidates(got, want) -> None:
+    """The same assignments in the same order, log-potentials within 1e-9."""
+    np.testing.assert_array_equal(got.indices, want.indices)
+    np.testing.assert_allclose(got.log_potentials, want.log_potentials, atol=1e-9, rtol=0)

@@ -58,6 +58,9 @@ def test_groups_import_only_the_groups_below_them(group):
     wrong = []
     for file in _modules(group) + [SIM / group / "__init__.py"]:
         for node in ast.walk(ast.parse(file.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                wrong.append(f"{file.name}: relative import (the rule reads absolute ones)")
+                continue
             if isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module]
             elif isinstance(node, ast.Import):

@@ -8,9 +8,10 @@ import itertools
 
 import numpy as np
 import pytest
+from pgm_test_helpers import assert_same_candidates, kbest_plan_of
 
-from pgm import FactorGraph, TabularFactor, Variable, evaluate, infer
-from pgm.infer.kbest_plan import BLOCK_ENTRIES, plan_kbest
+from pgm import FactorGraph, TabularFactor, Variable, infer
+from pgm.infer.kbest_plan import BLOCK_ENTRIES
 
 
 def _dense(n, states, seed, zeros=0.0):
@@ -26,32 +27,22 @@ def _dense(n, states, seed, zeros=0.0):
     return FactorGraph([Variable(x, list(range(states))) for x in names], factors)
 
 
-def _plan(graph, k, evidence=None):
-    tables = evaluate(graph, None).observe(graph.evidence_indices(evidence))
-    return plan_kbest(tables.sizes, tables.axes, graph.elimination_order(tables.observed_set), k)
-
-
-def _same(got, want):
-    np.testing.assert_array_equal(got.indices, want.indices)
-    np.testing.assert_allclose(got.log_potentials, want.log_potentials, atol=1e-9, rtol=0)
-
-
 @pytest.mark.parametrize("k", [1, 5, 16])
 def test_a_bucket_computed_in_row_blocks_equals_enumerate(k):
     graph = _dense(5, 13, seed=0)
-    first = _plan(graph, k).buckets[0]
+    first = kbest_plan_of(graph, k)[1].buckets[0]
     assert first.blocks is not None  # the streamed path is the one under test
     assert 13**5 > BLOCK_ENTRIES
-    _same(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
+    assert_same_candidates(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
 
 
 @pytest.mark.parametrize("k", [1, 5])
 def test_row_blocks_with_hard_zeros_and_evidence_equal_enumerate(k):
     graph = _dense(6, 13, seed=1, zeros=0.3)
     seen = {"x2": 4}
-    assert _plan(graph, k, seen).buckets[0].blocks is not None
+    assert kbest_plan_of(graph, k, seen)[1].buckets[0].blocks is not None
     got = infer(graph, None, k, "exact", evidence=seen)
-    _same(got, infer(graph, None, k, "enumerate", evidence=seen))
+    assert_same_candidates(got, infer(graph, None, k, "enumerate", evidence=seen))
     assert np.all(np.isfinite(got.log_potentials))
 
 
@@ -71,10 +62,10 @@ def _star_with_a_triangle(seed):
 @pytest.mark.parametrize("k", [2, 5, 16])
 def test_kbest_merges_split_off_as_products_equal_enumerate(k):
     graph = _star_with_a_triangle(3)
-    plan = _plan(graph, k)
+    plan = kbest_plan_of(graph, k)[1]
     products = [b for b in plan.buckets if b.var < 0]
     assert products and all(len(b.listed) <= 2 for b in products)  # two slots a code
-    _same(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
+    assert_same_candidates(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
 
 
 @pytest.mark.parametrize("k", [3, 5, 16])
@@ -90,5 +81,5 @@ def test_wide_lists_that_run_out_of_possible_entries_equal_enumerate(k):
         factors.append(TabularFactor(f"p{i}", [f"v{i}", f"v{i + 1}"], table))
     graph = FactorGraph(variables, factors)
     got, want = infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate")
-    _same(got, want)
+    assert_same_candidates(got, want)
     assert len(got) == k and np.all(np.isfinite(got.log_potentials))

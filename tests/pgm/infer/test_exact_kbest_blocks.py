@@ -12,22 +12,12 @@ import itertools
 
 import numpy as np
 import pytest
+from pgm_test_helpers import assert_same_candidates, kbest_plan_of
 
 from pgm import FactorGraph, MemoryBudgetError, SpecError, TabularFactor, Variable, evaluate, infer
 from pgm.infer import Exact, search
 from pgm.infer.exact import kbest_max_product
-from pgm.infer.kbest_plan import BLOCK_ENTRIES, plan_kbest
-
-
-def _plan(graph, k, evidence=None):
-    tables = evaluate(graph, None).observe(graph.evidence_indices(evidence))
-    order = graph.elimination_order(tables.observed_set)
-    return tables, plan_kbest(tables.sizes, tables.axes, order, k)
-
-
-def _same(got, want):
-    np.testing.assert_array_equal(got.indices, want.indices)
-    np.testing.assert_allclose(got.log_potentials, want.log_potentials, atol=1e-9, rtol=0)
+from pgm.infer.kbest_plan import BLOCK_ENTRIES
 
 
 def _dense(sizes, seed, zeros=0.0):
@@ -52,19 +42,19 @@ _OUTER = {"v": 20, "a": 2, "b": 100, "c": 150}
 @pytest.mark.parametrize("k", [1, 5])
 def test_blocks_with_outer_rows_and_a_short_last_chunk_equal_enumerate(k):
     graph = _dense(_OUTER, seed=11)
-    first = _plan(graph, k)[1].buckets[0]
+    first = kbest_plan_of(graph, k)[1].buckets[0]
     outer, split, chunk = first.blocks
     assert outer == (0,) and split == 1 and 100 % chunk  # a outer, b split unevenly
     assert 2 * 100 * 150 * 20 > BLOCK_ENTRIES
-    _same(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
+    assert_same_candidates(infer(graph, None, k, "exact"), infer(graph, None, k, "enumerate"))
 
 
 def test_blocks_with_outer_rows_hard_zeros_and_evidence_equal_enumerate():
     graph = _dense({"v": 20, "a": 2, "d": 3, "b": 100, "c": 150}, seed=12, zeros=0.2)
     seen = {"d": 1}
-    assert _plan(graph, 4, seen)[1].buckets[0].blocks[0]  # outer rows
+    assert kbest_plan_of(graph, 4, seen)[1].buckets[0].blocks[0]  # outer rows
     got = infer(graph, None, 4, "exact", evidence=seen)
-    _same(got, infer(graph, None, 4, "enumerate", evidence=seen))
+    assert_same_candidates(got, infer(graph, None, 4, "enumerate", evidence=seen))
     assert len(got) == 4 and np.all(np.isfinite(got.log_potentials))
 
 
@@ -78,10 +68,10 @@ def test_a_wide_merge_of_two_long_lists_equals_enumerate():
         TabularFactor(f"f{leaf}", ["c", leaf], rng.normal(size=(10, 100))) for leaf in ("l1", "l2")
     ]
     graph = FactorGraph(variables, factors)
-    last = _plan(graph, 100)[1].buckets[-1]
+    last = kbest_plan_of(graph, 100)[1].buckets[-1]
     assert last.merges[-1].pairs is not None and last.merges[-1].width == 482
     got = infer(graph, None, 100, "exact")
-    _same(got, infer(graph, None, 100, "enumerate"))
+    assert_same_candidates(got, infer(graph, None, 100, "enumerate"))
     assert len({tuple(row) for row in got.indices}) == 100  # no assignment twice
 
 
@@ -131,7 +121,7 @@ def _hub_of_63_binary_leaves(seed, close):
 @pytest.mark.parametrize("close", [0, 60, 62])
 def test_codes_of_more_than_one_group_trace_back_the_top_two(close):
     graph, tables = _hub_of_63_binary_leaves(15, close)
-    last = _plan(graph, 2)[1].buckets[-1]
+    last = kbest_plan_of(graph, 2)[1].buckets[-1]
     assert len(last.listed) == 63 and [len(r) for r in last.radices] == [62, 2]
     # given c the leaves are independent: the best takes every leaf's larger entry, the
     # second best flips the leaf with the smallest gap (2**64 joint states: no enumerate)
@@ -164,7 +154,7 @@ def test_running_out_of_memory_within_the_budget_is_a_budget_error(k):
             for a, b in itertools.combinations(names, 2)
         ],
     )
-    plan = _plan(graph, k)[1]
+    plan = kbest_plan_of(graph, k)[1]
     with pytest.raises(MemoryBudgetError, match="ran out of memory") as e:
         infer(graph, None, k, "exact", memory_budget=2**62)
     assert str(e.value).startswith("backend 'exact': elimination at induced width 14 ")
@@ -204,9 +194,9 @@ def test_stats_are_the_plans_and_follow_the_evidence_pattern():
     graph = _chain(5, 3, seed=18)
     names = [v.name for v in graph.variables]
     for k, evidence in ((1, None), (3, {"x2": 1}), (3, None), (1, {"x0": 0, "x4": 2})):
-        tables, plan = _plan(graph, k, evidence)
+        tables, plan = kbest_plan_of(graph, k, evidence)
         got = infer(graph, None, k, "exact", evidence=evidence)
-        _same(got, infer(graph, None, k, "enumerate", evidence=evidence))
+        assert_same_candidates(got, infer(graph, None, k, "enumerate", evidence=evidence))
         order = [names[i] for i in graph.elimination_order(tables.observed_set)]
         assert {key: got.stats[key] for key in _PLAN_STATS} == {
             "elimination_order": order,
@@ -229,7 +219,7 @@ def test_kbest_max_product_returns_no_assignment_when_nothing_is_possible(k):
         graph.variables,
         [TabularFactor(f.name, f.scope, np.full((3, 3), -np.inf)) for f in graph.factors],
     )
-    tables, plan = _plan(impossible, k)
+    tables, plan = kbest_plan_of(impossible, k)
     got = kbest_max_product(tables, plan)
     assert got.shape == (0, 4) and got.dtype == np.intp
 
@@ -244,7 +234,7 @@ def test_kbest_max_product_returns_at_most_k_distinct_possible_assignments(k):
         [Variable("a", [0, 1, 2]), Variable("b", [0, 1, 2]), Variable("c", [0, 1])],
         [TabularFactor("ab", ["a", "b"], table), TabularFactor("c", ["c"], rng.normal(size=2))],
     )
-    tables, plan = _plan(graph, k)
+    tables, plan = kbest_plan_of(graph, k)
     got = kbest_max_product(tables, plan)
     want = infer(graph, None, k, "enumerate")
     assert got.dtype == np.intp and got.shape == (min(k, 6), 3)
@@ -254,7 +244,7 @@ def test_kbest_max_product_returns_at_most_k_distinct_possible_assignments(k):
 def test_kbest_max_product_of_a_graph_without_tables_is_its_one_assignment():
     graph = FactorGraph([Variable("a", ["only"])], [])
     for k in (1, 3):
-        tables, plan = _plan(graph, k)
+        tables, plan = kbest_plan_of(graph, k)
         np.testing.assert_array_equal(kbest_max_product(tables, plan), [[0]])
 
 
@@ -270,10 +260,10 @@ def test_a_component_with_one_state_multiplies_the_others_lists(k):
             TabularFactor("o", ["one"], np.array([-0.5])),
         ],
     )
-    last = _plan(graph, k)[1].buckets[-1]
+    last = kbest_plan_of(graph, k)[1].buckets[-1]
     assert last.var < 0 and len(last.listed) == 1 and last.merges[-1].pairs is None
     got = infer(graph, None, k, "exact")
-    _same(got, infer(graph, None, k, "enumerate"))
+    assert_same_candidates(got, infer(graph, None, k, "enumerate"))
     assert len(got) == k
 
 
@@ -292,9 +282,9 @@ def test_slots_carried_from_a_merge_over_part_of_the_clique_equal_enumerate():
             for s in scopes
         ],
     )
-    tables, plan = _plan(graph, 5)
+    tables, plan = kbest_plan_of(graph, 5)
     bucket = next(b for b in plan.buckets if b.var == 3)  # v
     assert bucket.clique == (4, 5, 3) and len(bucket.listed) == 3
     wide = [m for m in bucket.merges if m.pairs is not None and m.union == {3, 4}]
     assert wide and 300 * 300 * wide[0].width > BLOCK_ENTRIES
-    _same(infer(graph, None, 5, "exact"), infer(graph, None, 5, "enumerate"))
+    assert_same_candidates(infer(graph, None, 5, "exact"), infer(graph, None, 5, "enumerate"))
