@@ -68,3 +68,22 @@ def run_doc_blocks():
         return namespace
 
     return run
+
+
+def _children_left(timeout_s: float = 5.0) -> list:
+    import multiprocessing
+    import time
+
+    # the pool's manager thread can reap a killed worker while active_children() polls
+    # it (its waitpid then fails and the worker reads "alive"): allow that bookkeeping
+    deadline = time.monotonic() + timeout_s
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return multiprocessing.active_children()
+
+
+@pytest.fixture(scope="session")
+def children_left():
+    """``children_left(timeout_s=5) -> list``: this process's child processes still alive
+    after waiting up to ``timeout_s`` for their bookkeeping (workers a test stopped)."""
+    return _children_left

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing
-import time
 from pathlib import Path
 
 import pytest
@@ -60,7 +58,9 @@ def test_run_evaluation_returns_what_it_wrote(reference):
     assert len((out / "episodes.jsonl").read_text().splitlines()) == 4
 
 
-def test_an_interrupted_run_keeps_its_episodes_stops_its_workers_and_resumes(reference, tmp_path):
+def test_an_interrupted_run_keeps_its_episodes_stops_its_workers_and_resumes(
+    reference, tmp_path, children_left
+):
     path_file, ref_out, _ = reference
     out = tmp_path / "run"
 
@@ -73,10 +73,7 @@ def test_an_interrupted_run_keeps_its_episodes_stops_its_workers_and_resumes(ref
         with EvaluationRun.open(settings, out) as evaluation:
             evaluation.run(progress=interrupt_after_one)
     assert evaluation.saved >= 1 and len(evaluation.planned) == 4
-    deadline = time.monotonic() + 5.0  # the pool's bookkeeping may lag a killed worker
-    while multiprocessing.active_children() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not multiprocessing.active_children(), "workers outlived the interrupted run"
+    assert not children_left(), "workers outlived the interrupted run"
     saved = len((out / "episodes.jsonl").read_text().splitlines())
     assert 1 <= saved < 4
     resumed = run_evaluation(_settings(path_file), out, resume=True)

@@ -4,8 +4,6 @@
 from __future__ import annotations
 
 import json
-import multiprocessing
-import time
 from pathlib import Path
 
 import pytest
@@ -43,7 +41,9 @@ def test_ga_files_defaults_beside_the_mapping_and_refuses_to_overwrite(tmp_path)
     assert ga_files("proposed", out, resume=True) == (out, checkpoint)
 
 
-def test_an_interrupted_ga_keeps_its_checkpoint_and_resumes_to_the_same_mapping(tmp_path):
+def test_an_interrupted_ga_keeps_its_checkpoint_and_resumes_to_the_same_mapping(
+    tmp_path, children_left
+):
     reference = train_mapping(_config(), ROLLOUT, tmp_path / "ref" / "m.csv", executor="serial")
     assert reference["rows"] == 2 and reference["rollouts"] >= 2
     provenance = json.loads(Path(reference["provenance"]).read_text())
@@ -58,10 +58,7 @@ def test_an_interrupted_ga_keeps_its_checkpoint_and_resumes_to_the_same_mapping(
     with pytest.raises(KeyboardInterrupt):
         train_mapping(_config(), ROLLOUT, out, executor="process", workers=2,
                       on_generation=interrupt_after_generation_0)  # fmt: skip
-    deadline = time.monotonic() + 5.0  # the pool's bookkeeping may lag a killed worker
-    while multiprocessing.active_children() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not multiprocessing.active_children(), "rollout workers outlived the interrupt"
+    assert not children_left(), "rollout workers outlived the interrupt"
     assert not out.exists()  # no mapping from a half-run GA
     checkpoint = out.with_name("m.checkpoint.json")
     saved = json.loads(checkpoint.read_text())

@@ -109,7 +109,9 @@ def test_imap_unordered_streams_every_result_and_records_a_failing_run(serial_re
 
 
 @pytest.mark.slow
-def test_process_failures_do_not_end_the_batch_and_terminate_stops_at_once(serial_results):
+def test_process_failures_do_not_end_the_batch_and_terminate_stops_at_once(
+    serial_results, children_left
+):
     import multiprocessing
     import time
 
@@ -125,13 +127,8 @@ def test_process_failures_do_not_end_the_batch_and_terminate_stops_at_once(seria
         started = time.monotonic()
         runner.terminate()
         assert time.monotonic() - started < 3.0
-        # the pool's manager thread may reap a killed worker at the same moment as
-        # active_children() polls it (its waitpid then fails and it reads "alive"): allow
-        # the bookkeeping a moment, not the processes (terminate has killed them)
-        deadline = time.monotonic() + 1.0
-        while multiprocessing.active_children() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert multiprocessing.active_children() == []
+        # terminate has killed them; only the pool's bookkeeping may lag
+        assert children_left() == []
 
 
 def test_simulate_rejects_other_objects():
