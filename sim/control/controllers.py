@@ -43,6 +43,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from cpg import GaitParams
+from sim.control.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
 
 __all__ = [
     "CONTROLLERS",
@@ -130,18 +131,27 @@ def baseline_steering(curvature: float, full_turn_curvature: float) -> float:
 
 
 class BaselineController:
-    """SPEC §6.7 baseline; options: ``full_turn_curvature`` (1/m), ``b``, ``h`` (m)."""
+    """SPEC §6.7 baseline; options: ``full_turn_curvature`` (1/m), ``b``, ``h``, ``d`` (m)
+    and ``curvature_gain`` (our curvature feedback on B, :mod:`sim.control.curvature_feedback`;
+    0 = off, the paper's loop; a variant reported for every controller)."""
 
     name = "baseline"
     formulation = "proposed"
 
     def __init__(
-        self, full_turn_curvature: float = 0.53, b: float = 0.2, h: float = 0.2, d: float = 2.0
+        self,
+        full_turn_curvature: float = 0.53,
+        b: float = 0.2,
+        h: float = 0.2,
+        d: float = 2.0,
+        curvature_gain: float = 0.0,
     ) -> None:
         if not full_turn_curvature > 0:
             raise ValueError("baseline: full_turn_curvature must be > 0 (1/m)")
         self.full_turn_curvature = float(full_turn_curvature)
         self.b, self.h, self.d = float(b), float(h), float(d)
+        self._feedback_config = CurvatureFeedbackConfig(gain=curvature_gain)
+        self.feedback = CurvatureFeedback(self._feedback_config)
 
     def step_lengths(self, curvature: float) -> tuple[float, float]:
         beta = baseline_steering(curvature, self.full_turn_curvature)
@@ -150,12 +160,17 @@ class BaselineController:
         return a1, a2
 
     def reset(self, seed: int) -> None:
-        """Nothing to reset: the baseline has no state."""
+        """A new episode: the curvature feedback (if on) forgets the last one."""
+        self.feedback = CurvatureFeedback(self._feedback_config)
 
     def act(self, observation: Observation) -> Plan:
-        a1, a2 = self.step_lengths(observation.B)
+        b_query = observation.B
+        if math.isfinite(b_query) and self._feedback_config.gain > 0:
+            b_query = self.feedback.query(observation.pose, b_query)
+        a1, a2 = self.step_lengths(b_query)
         params = GaitParams.for_gait("tripod", d=self.d, a1=a1, a2=a2, b=self.b, h=self.h)
-        return Plan(params, formulation=self.formulation)
+        info = {"B_query": b_query} if self._feedback_config.gain > 0 else {}
+        return Plan(params, formulation=self.formulation, info=info)
 
 
 class FixedController:

@@ -28,11 +28,12 @@ negative curvature  the graph is asked for |B|; for B < 0 the answer is mirrored
 context range       E and |B| are clipped to the range the graph was trained on
                     (``context_range``, default E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m):
                     the networks are not trusted to extrapolate
-curvature feedback  B is corrected by the curvature the robot walked since the last
-                    replan before the graph is asked (:mod:`sim.control.curvature_feedback`,
-                    gain 0.5; ``curvature_gain = 0`` feeds pure pursuit's B directly,
-                    as the paper does); both controllers use it, so Table I compares
-                    the paper's two designs with the same loop
+curvature feedback  off by default (``curvature_gain = 0``): pure pursuit's B reaches
+                    the graph directly, as in the paper's loop (SPEC §6.12). Our addition
+                    (:mod:`sim.control.curvature_feedback`, e.g. ``curvature_gain = 0.5``)
+                    corrects B by the curvature walked since the last replan; it is a
+                    variant reported for every controller (the baseline takes it too),
+                    never the primary result (docs/results.md, configs/ablation.toml)
 missing d           a graph without ``d`` (kent2021) gets d = 2 (ellipse)
 no survivor         (proposed) if no candidate converges within the horizon, the
                     running parameters are kept (recorded as ``info.kept = True``);
@@ -109,10 +110,21 @@ class InferenceController:
     prob_weight      w_p of s(P)                                            1.0
     time_weight      w_t of s(P) (1/s)                                      0.1
     context_range    name -> (lo, hi) clipping of E and |B|                 see above
-    curvature_gain   gain of the curvature feedback (0 = off)               0.5
+    curvature_gain   gain of the curvature feedback (0 = off, the paper)    0
     cpg_config       :class:`cpg.CPGConfig` of the filter's T_P and         the env's
                      horizon (None = the observation's, i.e. the env's)
+    horizon_s        the filter's horizon (s), replacing the CPG config's   None
+                     (an ablation's sensitivity; the paper: 2 s)
+    evidence         parameters fixed in the search, name -> value (e.g.    none
+                     ``{"d": 2.0}``: the step shape fixed to the ellipse)
+    filter           (factories only) simulate T_P and score s(P); False    --
+                     executes the most probable candidate
     ===============  =====================================================  ==========
+
+    Every filtered decision records (``Plan.info``) ``chosen`` (index among the
+    candidates, most probable first), ``most_probable_survivor`` (None when none
+    survived), ``filter_changed`` (the filter dropped the most probable candidate) and
+    ``sp_changed`` (s(P)'s time term chose another survivor than the most probable one).
     """
 
     def __init__(
@@ -129,10 +141,17 @@ class InferenceController:
         context_range: Mapping[str, tuple[float, float]] | None = None,
         graph: Any = None,
         cpg_config: Any = None,
-        curvature_gain: float = 0.5,
+        curvature_gain: float = 0.0,
+        horizon_s: float | None = None,
+        evidence: Mapping[str, Any] | None = None,
     ) -> None:
+        from cpg import FORMULATIONS
         from pgm.infer import make_backend
 
+        if formulation not in FORMULATIONS:
+            raise ValueError(
+                f"{name} controller: formulation must be one of {FORMULATIONS}, got {formulation!r}"
+            )
         self.name = name
         self.formulation = formulation
         self.use_filter = bool(use_filter)
@@ -147,6 +166,15 @@ class InferenceController:
         # None: the env's CPG settings (the observation's), so the filter's horizon and
         # T_P are those of the CPG the episode runs
         self.cpg_config = cpg_config
+        if horizon_s is not None and not (
+            isinstance(horizon_s, (int, float)) and math.isfinite(horizon_s) and horizon_s > 0
+        ):
+            raise ValueError(
+                f"{name} controller: horizon_s must be a number > 0 (s), got {horizon_s!r}"
+            )
+        self.horizon_s = None if horizon_s is None else float(horizon_s)
+        self.evidence = dict(evidence or {})
+        self.graph.evidence_indices(self.evidence)  # an unknown name or value fails here
         self.feedback = CurvatureFeedback(CurvatureFeedbackConfig(gain=curvature_gain))
         missing = set(self.graph.contexts) - {"E", "B"}
         if missing:
@@ -165,10 +193,14 @@ class InferenceController:
         from cpg import GaitParams
         from pgm.infer import infer
 
-        result = infer(self.graph, self._context(observation), self.top_k, self.backend)
+        result = infer(
+            self.graph, self._context(observation), self.top_k, self.backend,
+            evidence=self.evidence or None,
+        )  # fmt: skip
         params = []
         for assignment in result.assignments:
-            values = {"d": 2.0, **{k: float(v) for k, v in assignment.items()}}
+            values = {"d": 2.0, **{k: float(v) for k, v in self.evidence.items()}}
+            values.update({k: float(v) for k, v in assignment.items()})
             p = GaitParams.from_assignment(values)
             params.append(p.mirrored() if observation.B < 0 else p)
         return params, np.asarray(result.probs, dtype=float)
@@ -188,6 +220,8 @@ class InferenceController:
         if not self.use_filter:
             return Plan(params[0], formulation=self.formulation, info={"B_query": b_query})
         cpg_config = self.cpg_config or observation.cpg_config or CPGConfig()
+        if self.horizon_s is not None:
+            cpg_config = replace(cpg_config, horizon_s=self.horizon_s)
         if observation.cpg_state is None:
             t_p = np.zeros(len(params))
         else:
@@ -196,19 +230,26 @@ class InferenceController:
             probs, t_p, prob_weight=self.prob_weight, time_weight=self.time_weight,
             horizon_s=cpg_config.horizon_s,
         )  # fmt: skip
-        survivors = int(np.isfinite(scores).sum())
+        alive = np.isfinite(scores)
+        survivors = int(alive.sum())
+        # candidates come most probable first, so the first survivor is the most probable
+        first = int(np.argmax(alive)) if survivors else None
+        best = int(np.argmax(scores)) if survivors else 0
         info = {
             "candidates": len(params),
             "survivors": survivors,
             "candidate_T_P": [float(v) if math.isfinite(v) else None for v in t_p],
             "candidate_s": [float(v) if math.isfinite(v) else None for v in scores],
             "B_query": b_query,
+            "chosen": best if survivors else None,
+            "most_probable_survivor": first,
+            "filter_changed": bool(survivors and first != 0),
+            "sp_changed": bool(survivors and best != first),
         }
         if survivors == 0 and observation.params is not None:
             return Plan(
                 observation.params, formulation=self.formulation, info={**info, "kept": True}
             )
-        best = int(np.argmax(scores)) if survivors else 0
         return Plan(
             params[best],
             formulation=self.formulation,
@@ -217,11 +258,21 @@ class InferenceController:
         )
 
 
-def make_kent2021(**options: Any) -> InferenceController:
-    """The Kent et al. [7] controller: legacy CPG, MAP, no filter."""
-    return InferenceController("kent2021", "legacy", use_filter=False, **{"top_k": 1, **options})
+def make_kent2021(
+    filter: bool = False, formulation: str = "legacy", **options: Any
+) -> InferenceController:
+    """The Kent et al. [7] controller: legacy CPG, MAP, no filter. ``filter = True``
+    (with ``top_k`` > 1) and ``formulation = "proposed"`` add the paper's mechanisms to
+    it one at a time (configs/ablation.toml)."""
+    options = {"top_k": 4 if filter else 1, **options}
+    return InferenceController("kent2021", formulation, use_filter=filter, **options)
 
 
-def make_proposed(**options: Any) -> InferenceController:
-    """The paper's controller: proposed CPG, top-k candidates filtered and scored by s(P)."""
-    return InferenceController("proposed", "proposed", use_filter=True, **options)
+def make_proposed(
+    filter: bool = True, formulation: str = "proposed", **options: Any
+) -> InferenceController:
+    """The paper's controller: proposed CPG, top-k candidates filtered and scored by s(P).
+    ``filter = False`` executes the most probable candidate (no s(P)); ``formulation =
+    "legacy"`` runs it on the legacy CPG (an ablation, with a graph fitted to the legacy
+    mapping)."""
+    return InferenceController("proposed", formulation, use_filter=filter, **options)

@@ -87,13 +87,13 @@ def test_controller_replans_at_the_configured_rate(graph_files, name):
 
 @pytest.mark.parametrize("name", ["proposed", "kent2021"])
 def test_curvature_feedback_corrects_the_b_the_graph_is_asked(graph_files, name):
-    ctrl = make_controller(name, {"graph_file": graph_files[name]})
+    ctrl = make_controller(name, {"graph_file": graph_files[name], "curvature_gain": 0.5})
     first = ctrl.act(Observation(0.0, (0.0, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
     assert first.info["B_query"] == pytest.approx(0.4)
     # One second later the robot has walked 0.5 m straight: 0.4 1/m short.
     second = ctrl.act(Observation(1.0, (0.5, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
     assert second.info["B_query"] == pytest.approx(0.4 + 0.5 * 0.4)
-    off = make_controller(name, {"graph_file": graph_files[name], "curvature_gain": 0.0})
+    off = make_controller(name, {"graph_file": graph_files[name]})  # the default: the paper's loop
     off.act(Observation(0.0, (0.0, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
     plan = off.act(Observation(1.0, (0.5, 0.0, 0.0), 0.02, 0.4, None, None, "proposed"))
     assert plan.info["B_query"] == pytest.approx(0.4)
