@@ -200,6 +200,7 @@ class EvaluationRun:
                         self.failed += 1
                     else:
                         record = result.to_record()
+                        record["controller"] = ep.key[0]  # a variant's name, if one
                         if conditions:
                             record["condition"] = ep.condition
                         self.store.append(record)

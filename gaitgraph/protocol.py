@@ -28,6 +28,11 @@ default:
     intensity_per_m2 = 2.0
     [evaluate.controller_options.proposed]   # options of one controller
     top_k = 8                    # (sim.control.inference_controllers.InferenceController)
+    [evaluate.variants.proposed_no_sp]       # a named variant of a controller (VARIANT_KEYS):
+    controller = "proposed"      # listed in `controllers` by its name; its records carry
+    options = { filter = false } # the name, paired with the others by path, terrain, seed
+    perception = "ground_truth"  # (optional) its own perception
+    graph = "training/data/models/ablation/fig5_legacy/fig5.json"  # (optional) its graph
     [[evaluate.conditions]]      # fault conditions (CONDITION_KEYS); none = no faults
     name = "weak actuators"
     torque_scale = 0.6
@@ -54,6 +59,7 @@ __all__ = [
     "CONDITION_KEYS",
     "EVALUATE_KEYS",
     "TERRAINS",
+    "VARIANT_KEYS",
     "EvaluationSettings",
     "PlannedEpisode",
     "default_controllers",
@@ -71,14 +77,16 @@ __all__ = [
 
 TERRAINS = ("flat", "nonflat")
 #: top-level tables a config file may hold
-CONFIG_TABLES = ("evaluate",)
+CONFIG_TABLES = ("evaluate", "ablation")
 #: keys of the ``[evaluate]`` table
 EVALUATE_KEYS = (
     "controllers", "paths", "path_file", "terrains", "repeats", "seed", "backend",
     "executor", "ray_address", "workers", "time_limit_s", "replan_period_s", "perception",
     "lookahead_m", "control_period_steps", "terrain", "graphs", "conditions",
-    "controller_options", "benchmark",
+    "controller_options", "benchmark", "variants",
 )  # fmt: skip
+#: keys of a ``[evaluate.variants.NAME]`` table
+VARIANT_KEYS = ("controller", "options", "perception", "graph")
 #: fault-condition keys (``[[evaluate.conditions]]``) -> what they change in an episode
 CONDITION_KEYS = {
     "perception_noise_m": "std of the noise on E (m)",
@@ -124,6 +132,7 @@ class EvaluationSettings:
     controller_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     conditions: tuple[Mapping[str, Any], ...] = ()
     benchmark: Mapping[str, Any] | None = None  # the [evaluate.benchmark] table
+    variants: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.paths is not None and self.path_file is not None:
@@ -142,6 +151,7 @@ class EvaluationSettings:
             raise UserError("[evaluate.controller_options]: expected one table per controller")
         if not isinstance(self.terrain, Mapping):
             raise UserError("[evaluate.terrain]: expected a table of TerrainConfig fields")
+        _check_variants(self.variants)
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], **overrides: Any) -> EvaluationSettings:
@@ -167,6 +177,8 @@ class EvaluationSettings:
         values["conditions"] = tuple(table.get("conditions", ()))
         if "benchmark" in table:
             values["benchmark"] = table["benchmark"]
+        if "variants" in table:
+            values["variants"] = {k: dict(v) for k, v in dict(table["variants"]).items()}
         for name, value in overrides.items():
             if value is None:
                 continue
@@ -233,6 +245,7 @@ def read_config(file: str | FilePath | None) -> dict[str, Any]:
             + ", ".join(sorted(EVALUATE_KEYS))
         )
     _check_conditions(list(table.get("conditions", [])))
+    _check_variants(table.get("variants", {}))
     if "terrain" in table:
         _terrain_configs(["nonflat"], table["terrain"])  # names an unknown terrain field
     if "benchmark" in table:
@@ -255,6 +268,45 @@ def _check_conditions(conditions: list) -> None:
     names = [str(c["name"]) for c in conditions]
     if len(set(names)) != len(names):
         raise UserError(f"conditions: names must be distinct, got {names}")
+
+
+def _check_variants(variants: Any) -> None:
+    """Each ``[evaluate.variants.NAME]``: a registered base controller, known keys, an
+    options table, a perception name; a variant's name is not a registered controller's."""
+    from sim.control.controllers import controller_names
+
+    if not isinstance(variants, Mapping):
+        raise UserError("[evaluate.variants]: expected one table per variant")
+    known = controller_names()
+    for name, variant in variants.items():
+        where = f"[evaluate.variants.{name}]"
+        if not isinstance(variant, Mapping):
+            raise UserError(f"{where}: expected a table with 'controller'")
+        bad = sorted(set(variant) - set(VARIANT_KEYS))
+        if bad:
+            raise UserError(f"{where}: unknown key {bad[0]!r}; known: {', '.join(VARIANT_KEYS)}")
+        if name in known:
+            raise UserError(f"{where}: the name of a registered controller; choose another")
+        if variant.get("controller") not in known:
+            raise UserError(
+                f"{where} controller: expected one of {', '.join(known)}, "
+                f"got {variant.get('controller')!r}"
+            )
+        if not isinstance(variant.get("options", {}), Mapping):
+            raise UserError(f"{where} options: expected a table of controller options")
+        if "perception" in variant and variant["perception"] not in (
+            "ground_truth", "depth_camera"
+        ):  # fmt: skip
+            raise UserError(
+                f"{where} perception: expected ground_truth or depth_camera, "
+                f"got {variant['perception']!r}"
+            )
+
+
+def _base_controller(settings: EvaluationSettings, name: str) -> str:
+    """The registered controller a name runs: a variant's ``controller``, else itself."""
+    variant = settings.variants.get(name)
+    return str(variant["controller"]) if variant is not None else name
 
 
 def _condition_changes(cond: Mapping[str, Any]) -> dict[str, float]:
@@ -395,35 +447,46 @@ def _controller_options(settings: EvaluationSettings, controllers: Sequence[str]
 
     known = controller_names()
     for name in controllers:
-        if name not in known:
+        if name not in known and name not in settings.variants:
             raise UserError(
-                f"--controllers: unknown controller {name!r}; known: {', '.join(known)}"
+                f"--controllers: unknown controller {name!r}; known: "
+                + ", ".join([*known, *settings.variants])
             )
     unused = sorted(set(settings.controller_options) - set(controllers))
     if unused:
         raise UserError(f"--option: {unused} are not among the controllers {list(controllers)}")
     options = {}
     for name in controllers:
-        extra = dict(settings.controller_options.get(name, {}))
-        opts = {**inference_options(name, settings.backend, settings.graphs), **extra}
+        base = _base_controller(settings, name)
+        variant = settings.variants.get(name, {})
+        graphs = dict(settings.graphs)
+        if base != name:  # a variant: --graph NAME=FILE, else its table's graph, else the base's
+            if name in settings.graphs:
+                graphs[base] = settings.graphs[name]
+            elif "graph" in variant:
+                graphs[base] = str(variant["graph"])
+        extra = {**dict(variant.get("options", {})), **settings.controller_options.get(name, {})}
+        opts = {**inference_options(base, settings.backend, graphs), **extra}
         try:
-            make_controller(name, opts)  # a bad option fails here, once, not in every episode
+            make_controller(base, opts)  # a bad option fails here, once, not in every episode
         except TypeError as exc:  # an option the controller does not take
             raise UserError(
                 f"--option: controller {name!r} does not take the options {sorted(extra)}: {exc}"
             ) from exc
+        except ValueError as exc:  # a value the controller refuses, named by it
+            raise UserError(f"--option: controller {name!r}: {exc}") from None
         options[name] = opts
     return options
 
 
-def _episode_config(settings: EvaluationSettings, **fields: Any):
+def _episode_config(settings: EvaluationSettings, perception: str | None = None, **fields: Any):
     from sim.episodes.rollout import EpisodeConfig
 
     try:
         return EpisodeConfig(
             time_limit_s=float(settings.time_limit_s),
             replan_period_s=float(settings.replan_period_s),
-            perception=settings.perception,
+            perception=perception or settings.perception,
             lookahead_m=settings.lookahead_m,
             control_period_steps=int(settings.control_period_steps),
             **fields,
@@ -453,11 +516,12 @@ def plan_episodes(settings: EvaluationSettings) -> list[PlannedEpisode]:
                     config = _episode_config(
                         settings,
                         path=path,
-                        controller=controller,
+                        controller=_base_controller(settings, controller),
                         controller_options=options[controller],
                         terrain=terrain,
                         terrain_label=label,
                         seed=seed,
+                        perception=settings.variants.get(controller, {}).get("perception"),
                     )
                     base.append(PlannedEpisode((controller, path.name, label, "none", seed),
                                                config, "none"))  # fmt: skip
@@ -553,6 +617,10 @@ def result_settings(planned: Sequence[PlannedEpisode]) -> dict[str, Any]:
                 graph_file = options.pop("graph_file")
                 out[f"controller.{controller}.graph_sha256"] = _graph_digest(graph_file)
             _flatten(f"controller.{controller}", options, out)
+            if config.controller != controller:  # a variant: what it runs, its perception
+                out[f"controller.{controller}.variant_of"] = config.controller
+                if config.perception != first.perception:
+                    out[f"controller.{controller}.perception"] = config.perception
         if f"terrain.{terrain}.kind" not in out:
             terrain_fields = dataclasses.asdict(config.terrain)
             if config.terrain.seed == terrain_seed(ep.key[4]):
