@@ -91,8 +91,13 @@ def fit_preset(
     out_dir: str | Path | None = None,
     config: FitConfig = FitConfig(),
     weight_decay_grid: Sequence[float] | None = DEFAULT_WEIGHT_DECAY_GRID,
+    formulation: str | None = None,
 ) -> dict[str, Any]:
     """Held-out report, then train on all rows and save spec + safetensors; return a summary.
+
+    ``formulation`` is the CPG formulation whose mapping the graph is fitted on (default:
+    the preset's own); another one is an ablation (e.g. fig5's structure fitted on the
+    legacy mapping, to run the proposed controller on the legacy CPG).
 
     Each factor's weight decay is chosen by cross-validation over ``weight_decay_grid``
     on all rows (the held-out report repeats the choice on its training split alone);
@@ -101,12 +106,13 @@ def fit_preset(
     from pgm.spec import save_graph
 
     preset = PRESETS[name]
-    mapping_file = Path(mapping_file) if mapping_file else mapping_path(preset.formulation)
+    formulation = formulation or preset.formulation
+    mapping_file = Path(mapping_file) if mapping_file else mapping_path(formulation)
     rows = read_mapping(mapping_file)
-    wrong = {r["formulation"] for r in rows} - {preset.formulation}
+    wrong = {r["formulation"] for r in rows} - {formulation}
     if wrong:
         raise ValueError(
-            f"{mapping_file}: {name} is trained on the {preset.formulation} mapping, "
+            f"{mapping_file}: {name} is trained on the {formulation} mapping here, "
             f"found rows of {sorted(wrong)}"
         )
     factory = preset.factory(seed=config.seed)
@@ -124,6 +130,7 @@ def fit_preset(
     summary = {
         "graph": name,
         "mapping": _display_path(mapping_file),
+        "formulation": formulation,
         "rows": len(rows),
         "spec": _display_path(spec_path),
         "weights": _display_path(Path(weights)),

@@ -73,9 +73,16 @@ def plot_field(curvature: float, out_file: str, extent: float | None, as_json: b
     help="One L2 weight decay for every factor (default: each factor's own, chosen by "
     "5-fold cross-validation over 0.001..0.3).",
 )
+@click.option(
+    "--formulation",
+    type=click.Choice(["proposed", "legacy"]),
+    default=None,
+    help="The formulation of the mapping each graph is fitted on (default: each preset's "
+    "own; another is an ablation, e.g. fig5 on the legacy mapping).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
-def train_fit(graphs, mappings, out_dir, epochs, weight_decay, seed, as_json) -> None:
+def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed, as_json) -> None:
     """Fit the factor networks of the presets on the GA mappings and save them."""
     from training.fit import DEFAULT_WEIGHT_DECAY_GRID, FitConfig
     from training.models import fit_preset
@@ -95,7 +102,10 @@ def train_fit(graphs, mappings, out_dir, epochs, weight_decay, seed, as_json) ->
         mapping = mappings[i] if mappings else None
         if mapping is not None and not Path(mapping).is_file():
             raise UserError(f"--mapping: no such file: {mapping}")
-        summary = fit_preset(name, mapping, out_dir, config, grid)
+        try:
+            summary = fit_preset(name, mapping, out_dir, config, grid, formulation=formulation)
+        except ValueError as exc:  # a mapping of another formulation, named
+            raise UserError(str(exc)) from None
         results.append(summary)
         if not as_json:
             h = summary["heldout"]
