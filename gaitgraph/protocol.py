@@ -82,7 +82,7 @@ CONFIG_TABLES = ("evaluate", "ablation")
 EVALUATE_KEYS = (
     "controllers", "paths", "path_file", "terrains", "repeats", "seed", "backend",
     "executor", "ray_address", "workers", "time_limit_s", "replan_period_s", "perception",
-    "lookahead_m", "control_period_steps", "terrain", "graphs", "conditions",
+    "lookahead_m", "control_period_steps", "goal_tolerance_m", "terrain", "graphs", "conditions",
     "controller_options", "benchmark", "variants",
 )  # fmt: skip
 #: keys of a ``[evaluate.variants.NAME]`` table
@@ -127,6 +127,7 @@ class EvaluationSettings:
     perception: str = "ground_truth"
     lookahead_m: float | None = None
     control_period_steps: int = 1
+    goal_tolerance_m: float = 0.3  # the primary success rule (SPEC §6.12)
     terrain: Mapping[str, Any] = field(default_factory=dict)
     graphs: Mapping[str, str] = field(default_factory=dict)
     controller_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -163,7 +164,7 @@ class EvaluationSettings:
                 values[name] = _as_list(table[name])
         for name in ("path_file", "repeats", "seed", "backend", "executor", "ray_address",
                      "workers", "time_limit_s", "replan_period_s", "perception",
-                     "lookahead_m", "control_period_steps"):  # fmt: skip
+                     "lookahead_m", "control_period_steps", "goal_tolerance_m"):  # fmt: skip
             if name in table:
                 values[name] = table[name]
         values["terrain"] = dict(table.get("terrain", {}))
@@ -489,6 +490,7 @@ def _episode_config(settings: EvaluationSettings, perception: str | None = None,
             perception=perception or settings.perception,
             lookahead_m=settings.lookahead_m,
             control_period_steps=int(settings.control_period_steps),
+            goal_tolerance_m=float(settings.goal_tolerance_m),
             **fields,
         )
     except (TypeError, ValueError) as exc:
