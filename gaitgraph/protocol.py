@@ -32,7 +32,7 @@ default:
     controller = "proposed"      # listed in `controllers` by its name; its records carry
     options = { filter = false } # the name, paired with the others by path, terrain, seed
     perception = "ground_truth"  # (optional) its own perception
-    graph = "training/data/models/ablation/fig5_legacy/fig5.json"  # (optional) its graph
+    graph = "training/data/models/fig5_legacy.json"  # (optional) its graph
     [[evaluate.conditions]]      # fault conditions (CONDITION_KEYS); none = no faults
     name = "weak actuators"
     torque_scale = 0.6
