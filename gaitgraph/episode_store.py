@@ -111,21 +111,41 @@ def read_manifest(directory: str | Path) -> dict[str, Any] | None:
     return manifest
 
 
-def _scoped_item(name: str) -> str | None:
-    """``controller.proposed.top_k`` -> ``controller.proposed``: settings of one item of the
-    plan, compared only when both runs have the item."""
-    parts = name.split(".")
-    if parts[0] in ("controller", "terrain", "condition", "path") and len(parts) >= 2:
-        return ".".join(parts[:2])
-    return None
+def _items(settings: Mapping[str, Any]) -> set[str]:
+    """The plan items named in a manifest's settings (``controller.proposed``,
+    ``terrain.boards@0.10``, ...), found by their markers: ``controller.NAME`` and
+    ``condition.NAME`` (the name itself), ``terrain.LABEL.kind``, ``path.NAME.sha256``. A
+    label may hold dots (``boards@0.10``), so items are not found by splitting names."""
+    items = set()
+    for name in settings:
+        for prefix, suffix in (("terrain.", ".kind"), ("path.", ".sha256")):
+            if (
+                name.startswith(prefix)
+                and name.endswith(suffix)
+                and len(name) > len(prefix + suffix)
+            ):
+                items.add(name[: -len(suffix)])
+        head, _, rest = name.partition(".")
+        if head in ("controller", "condition") and rest and settings[name] == rest:
+            items.add(name)
+    return items
+
+
+def _scoped_item(name: str, items: set[str]) -> str | None:
+    """``controller.proposed.top_k`` -> ``controller.proposed``: the item of the plan whose
+    setting ``name`` is (the longest matching item), compared only when both runs have
+    the item; None for a setting shared by every episode."""
+    matches = [i for i in items if name == i or name.startswith(i + ".")]
+    return max(matches, key=len) if matches else None
 
 
 def _first_difference(saved: Mapping[str, Any], current: Mapping[str, Any]) -> str | None:
-    saved_items = {_scoped_item(n) for n in saved} - {None}
-    current_items = {_scoped_item(n) for n in current} - {None}
+    items = _items(saved) | _items(current)
+    saved_items = {_scoped_item(n, items) for n in saved} - {None}
+    current_items = {_scoped_item(n, items) for n in current} - {None}
     shared_items = saved_items & current_items
     for name in sorted(set(saved) | set(current)):
-        item = _scoped_item(name)
+        item = _scoped_item(name, items)
         if item is not None and item not in shared_items:
             continue  # an item only one run has: the plan changed, not a setting
         missing = object()

@@ -102,3 +102,23 @@ def test_read_records_reads_a_committed_compressed_folder_and_names_a_missing_on
     assert read_records(tmp_path) == [{"a": 1}, {"a": 2}]
     with pytest.raises(UserError, match="no episodes.jsonl"):
         read_records(tmp_path / "empty")
+
+
+def test_a_plan_grown_by_terrain_cells_with_dots_in_their_labels_resumes():
+    """``boards@0.10`` holds a dot: the items of a plan are found by their markers, not by
+    splitting names (a benchmark run on some levels resumed with all of them was refused)."""
+    from gaitgraph.episode_store import _first_difference
+
+    def terrain(label: str, height: float) -> dict:
+        return {f"terrain.{label}.kind": "boards", f"terrain.{label}.height_m": height}
+
+    saved = {"episode.time_limit_s": 60.0, "controller.baseline": "baseline",
+             **terrain("boards@0.05", 0.05), **terrain("boards@0.20", 0.2)}  # fmt: skip
+    grown = {**saved, **terrain("boards@0.10", 0.1), "controller.proposed": "proposed",
+             "controller.proposed.top_k": 4}  # fmt: skip
+    assert _first_difference(saved, grown) is None
+    changed = {**grown, "terrain.boards@0.05.height_m": 0.06}
+    assert "terrain.boards@0.05.height_m" in _first_difference(saved, changed)
+    assert "episode.time_limit_s" in _first_difference(
+        saved, {**grown, "episode.time_limit_s": 30.0}
+    )
