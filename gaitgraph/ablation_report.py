@@ -80,10 +80,12 @@ def _ordered(values) -> list:
     return list(dict.fromkeys(values))
 
 
-def _by_variant(records: Sequence[Mapping]) -> dict[str, dict[tuple, Mapping]]:
+def _by_variant(
+    records: Sequence[Mapping], success_field: str = "success"
+) -> dict[str, dict[tuple, Mapping]]:
     out: dict[str, dict[tuple, Mapping]] = {}
     for i, record in enumerate(records):
-        for field in ("controller", "path", "terrain", "seed", "success"):
+        for field in ("controller", "path", "terrain", "seed", success_field):
             if field not in record:
                 raise ValueError(f"records[{i}]: missing field {field!r}")
         episodes = out.setdefault(str(record["controller"]), {})
@@ -150,11 +152,12 @@ def _metric(pairs, metric: str, short: str, resamples: int) -> dict:
             f"{short}_p": result.p_value}  # fmt: skip
 
 
-def _row(comparison: Comparison, cell: tuple[str, str], pairs, unpaired: int, resamples):
+def _row(comparison: Comparison, cell: tuple[str, str], pairs, unpaired: int, options: dict):
     from sim.evaluation.paired import paired_success
 
-    success = paired_success([a["success"] for _, a, _ in pairs],
-                             [b["success"] for _, _, b in pairs])  # fmt: skip
+    field = options["success_field"]
+    success = paired_success([a[field] for _, a, _ in pairs],
+                             [b[field] for _, _, b in pairs])  # fmt: skip
     est, low, high = success.difference
     row: dict = {
         "family": comparison.family,
@@ -165,6 +168,7 @@ def _row(comparison: Comparison, cell: tuple[str, str], pairs, unpaired: int, re
         "path": cell[1],
         "pairs": len(pairs),
         "unpaired": unpaired,
+        "success_field": field,
         "success_a": success.rate_a,
         "success_b": success.rate_b,
         "only_a": success.only_a,
@@ -175,7 +179,7 @@ def _row(comparison: Comparison, cell: tuple[str, str], pairs, unpaired: int, re
         "success_p": success.p_value,
     }
     for metric, (short, _, _) in METRICS.items():
-        row.update(_metric(pairs, metric, short, resamples))
+        row.update(_metric(pairs, metric, short, options["resamples"]))
     return row
 
 
@@ -198,6 +202,7 @@ def comparison_rows(
     comparisons: Sequence[Comparison],
     resamples: int = 10_000,
     holm_scope: str = "all",
+    success_field: str = "success",
 ) -> list[dict]:
     """The rows of ``ablation.csv`` (module docstring): pooled rows (``path = "all"``) in
     comparison × terrain order, then the per-path rows; cells without pairs are left out.
@@ -205,11 +210,14 @@ def comparison_rows(
     ``holm_scope``: ``"all"`` (default) adjusts the pooled rows' p-values as one family,
     every comparison × terrain × metric; ``"family"`` adjusts each comparison ``family``
     (a report group) on its own. The per-path rows are always a separate family.
+    ``success_field``: the record field (a bool) success is read from, e.g. one of the
+    alternative success rules.
     """
     if holm_scope not in HOLM_SCOPES:
         raise ValueError(f"holm_scope: expected one of {HOLM_SCOPES}, got {holm_scope!r}")
-    variants = _by_variant(records)
+    variants = _by_variant(records, success_field)
     _check(comparisons, variants)
+    options = {"resamples": resamples, "success_field": success_field}
     pooled, per_path = [], []
     for comparison in comparisons:
         a, b = variants[comparison.reference], variants[comparison.variant]
@@ -218,7 +226,7 @@ def comparison_rows(
             keys_b = {k for k in b if _in_cell(k[0], k[1], cell)}
             pairs = [(k, a[k], b[k]) for k in sorted(keys_a & keys_b)]
             if pairs:
-                row = _row(comparison, cell, pairs, len(keys_a ^ keys_b), resamples)
+                row = _row(comparison, cell, pairs, len(keys_a ^ keys_b), options)
                 (pooled if cell[1] == "all" else per_path).append(row)
     for rows, name in ((pooled, _POOLED), (per_path, _PER_PATH)):
         if holm_scope == "all":
@@ -363,7 +371,9 @@ def ablation_markdown(rows: Sequence[dict], choices: Sequence[dict]) -> str:
             *_comparison_table([r for r in pooled if r["family"] == family]),
             "",
         ]
+    fields = ", ".join(f"`{f}`" for f in _ordered(r["success_field"] for r in pooled))
     lines += [
+        f"Success: the records' {fields or '`success`'} field. "
         "Each effect is B − A on the episodes both variants ran with the same path, terrain "
         "and seed (pooled over the paths; per path in `ablation.csv`). Δ success: difference "
         "of the paired proportions with Newcombe's paired 95 % interval, p by McNemar's exact "
@@ -402,20 +412,21 @@ def write_ablation(
     time_weight: float = 0.1,
     mass_kg: float | None = None,
     holm_scope: str = "all",
+    success_field: str = "success",
 ) -> list[Path]:
     """Write ``ablation.md``, ``ablation.csv``, ``ablation_replans.csv`` and ``forest.png``
     into ``out_dir``; return the files.
 
-    ``resamples``: bootstrap resamples per interval; ``holm_scope``: see
-    :func:`comparison_rows`; ``time_weight``: the s(P) weight w_t assumed for replans that
-    do not record ``sp_changed`` (:mod:`sim.evaluation.choices`); ``mass_kg``: when
-    given, derived metrics missing from old records (cost of transport) are computed
-    first (:func:`gaitgraph.benchmark_report.add_metrics`)."""
+    ``resamples``: bootstrap resamples per interval; ``holm_scope`` and
+    ``success_field``: see :func:`comparison_rows`; ``time_weight``: the s(P) weight w_t
+    assumed for replans that do not record ``sp_changed`` (:mod:`sim.evaluation.choices`);
+    ``mass_kg``: when given, derived metrics missing from old records (cost of transport)
+    are computed first (:func:`gaitgraph.benchmark_report.add_metrics`)."""
     if mass_kg is not None:
         from gaitgraph.benchmark_report import add_metrics
 
         records = [add_metrics(dict(r), mass_kg) for r in records]
-    rows = comparison_rows(records, comparisons, resamples, holm_scope)
+    rows = comparison_rows(records, comparisons, resamples, holm_scope, success_field)
     choices = choice_rows(records, time_weight)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -247,3 +247,15 @@ def test_old_records_without_cost_of_transport_get_it_from_the_mass(records, tmp
     committed = comparison_rows([r for r in records if r["terrain"] == "flat"],
                                 [KENT_TO_PROPOSED], 1000)[0]  # fmt: skip
     assert float(table[0]["cot_diff"]) == pytest.approx(committed["cot_diff"], rel=1e-4)
+
+
+def test_success_can_be_read_from_another_rule_s_field(records):
+    flat = [dict(r, success_wide=r["crosstrack_mean_m"] < 0.3) for r in records
+            if r["terrain"] == "flat"]  # fmt: skip
+    row = comparison_rows(flat, [KENT_TO_PROPOSED], 1000, success_field="success_wide")[0]
+    kent = [r["success_wide"] for r in flat if r["controller"] == "kent2021"]
+    assert row["success_field"] == "success_wide"
+    assert row["success_a"] == pytest.approx(np.mean(kent))
+    assert "Success: the records' `success_wide` field." in ablation_markdown([row], [])
+    with pytest.raises(ValueError, match="missing field 'success_wide'"):
+        comparison_rows(records, [KENT_TO_PROPOSED], 1000, success_field="success_wide")
