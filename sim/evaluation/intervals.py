@@ -7,16 +7,33 @@
 * Means (crosstrack, cost of transport, ...): the **percentile bootstrap**, the 2.5 % and
   97.5 % quantiles of the means of ``resamples`` resamples drawn with replacement by a
   seeded ``numpy.random.Generator`` (the same seed gives the same interval).
+* **One bootstrap per set of records**: :func:`bootstrap_records` seeds the bootstrap of a
+  mean over episode records with :func:`record_set_seed`, a hash of the sorted episode
+  keys of the records the mean is over, so the same records give the same interval in
+  every table (a cell of Table I and the same cell's row of the benchmark).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+from collections.abc import Iterable, Mapping
 from statistics import NormalDist
 
 import numpy as np
 
-__all__ = ["Interval", "bootstrap_mean", "wilson"]
+__all__ = [
+    "EPISODE_KEY_FIELDS",
+    "Interval",
+    "bootstrap_mean",
+    "bootstrap_records",
+    "record_set_seed",
+    "wilson",
+]
+
+#: the record fields that name an episode (``variant`` and ``condition`` when present)
+EPISODE_KEY_FIELDS = ("controller", "variant", "path", "terrain", "condition", "seed")
 
 
 class Interval(tuple):
@@ -85,3 +102,35 @@ def bootstrap_mean(values, seed: int, level: float = 0.95, resamples: int = 10_0
     alpha = (1 - level) / 2
     low, high = np.quantile(means, [alpha, 1 - alpha])
     return Interval(float(data.mean()), float(low), float(high))
+
+
+def _key(record: Mapping) -> list[str]:
+    return [str(record.get(name, "")) for name in EPISODE_KEY_FIELDS]
+
+
+def record_set_seed(records: Iterable[Mapping]) -> int:
+    """Bootstrap seed of a set of episode records: the first 4 bytes of the sha256 of the
+    sorted episode keys (:data:`EPISODE_KEY_FIELDS`) as JSON, an int in [0, 2**32). The
+    order of ``records`` does not matter; the same records give the same seed."""
+    keys = sorted(_key(r) for r in records)
+    digest = hashlib.sha256(json.dumps(keys, separators=(",", ":")).encode()).digest()
+    return int.from_bytes(digest[:4], "big")
+
+
+def bootstrap_records(
+    records: Iterable[Mapping], metric: str, level: float = 0.95, resamples: int = 10_000
+) -> Interval:
+    """:func:`bootstrap_mean` of ``record[metric]`` over the records where it is defined
+    (not None, finite), in the order of their keys, seeded by :func:`record_set_seed` of
+    those records: the same records in any order give the same interval."""
+    kept = []
+    for rec in records:
+        value = rec.get(metric)
+        if value is not None and math.isfinite(float(value)):
+            kept.append(rec)
+    if not kept:
+        return Interval(math.nan, math.nan, math.nan)
+    # in key order: the resamples index the values, so their order must not matter either
+    kept.sort(key=_key)
+    values = [float(r[metric]) for r in kept]
+    return bootstrap_mean(values, record_set_seed(kept), level=level, resamples=resamples)

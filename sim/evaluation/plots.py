@@ -6,6 +6,12 @@ file type follows the extension (``.png``, ``.pdf``, ``.svg``).
 
 Trajectories are arrays (T, 4) of rows ``[t, x, y, yaw]`` (the episode record), (T, 3)
 ``[t, x, y]``, or (T, 2) ``[x, y]``; positions in m.
+
+Obstacles (optional) are arrays (M, 6) of rows ``[cx, cy, size_x, size_y, height, yaw]``
+(:mod:`sim.world.terrain`), drawn as grey footprints, darker for taller (one shade scale
+per panel, up to its tallest box); several episodes' terrains on one panel are drawn
+over each other, each fainter. Failed episodes (``failed``) are drawn dashed with an x
+where they ended.
 """
 
 from __future__ import annotations
@@ -42,6 +48,36 @@ class PathPanel:
     labels: Sequence[str] | None = None
     title: str | None = None
     legend: bool = True
+    obstacles: Sequence[np.ndarray] = ()
+    failed: Sequence[bool] | None = None
+
+
+def _box_corners(rows: np.ndarray) -> np.ndarray:
+    """(M, 4, 2) footprint corners of obstacle rows (M, 6)."""
+    c, s = np.cos(rows[:, 5]), np.sin(rows[:, 5])
+    half = rows[:, 2:4] / 2
+    signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
+    local = signs[None] * half[:, None, :]  # (M, 4, 2) in the box frame
+    x = local[..., 0] * c[:, None] - local[..., 1] * s[:, None]
+    y = local[..., 0] * s[:, None] + local[..., 1] * c[:, None]
+    return np.stack([x, y], axis=-1) + rows[:, None, :2]
+
+
+def _draw_obstacles(ax, obstacles: Sequence[np.ndarray]) -> None:
+    from matplotlib.collections import PolyCollection
+
+    sets = [np.asarray(o, dtype=float).reshape(-1, 6) for o in obstacles if o is not None]
+    sets = [o for o in sets if len(o)]
+    if not sets:
+        return
+    top = max(float(o[:, 4].max()) for o in sets)
+    alpha = max(0.08, 0.7 / len(sets))
+    for rows in sets:
+        shade = 0.75 - 0.55 * rows[:, 4] / top if top > 0 else np.full(len(rows), 0.5)
+        colours = [(g, g, g, alpha) for g in shade]
+        ax.add_collection(
+            PolyCollection(_box_corners(rows), facecolors=colours, edgecolors="none", zorder=1)
+        )
 
 
 def draw_paths(
@@ -51,13 +87,22 @@ def draw_paths(
     labels: Sequence[str] | None = None,
     title: str | None = None,
     legend: bool = True,
+    obstacles: Sequence[np.ndarray] = (),
+    failed: Sequence[bool] | None = None,
 ) -> None:
-    """Draw ``path`` (dashed), its end's 0.3 m success circle and ``trajectories`` on ``ax``."""
+    """Draw ``obstacles`` (footprints, see the module docstring), ``path`` (dashed), its
+    end's 0.3 m success circle and ``trajectories`` on ``ax``; trajectory i is dashed with
+    an x at its end when ``failed[i]``."""
     if labels is not None and len(labels) != len(trajectories):
         raise ValueError(
             f"labels: expected {len(trajectories)} labels (one per trajectory), got {len(labels)}"
         )
+    if failed is not None and len(failed) != len(trajectories):
+        raise ValueError(
+            f"failed: expected {len(trajectories)} flags (one per trajectory), got {len(failed)}"
+        )
     xys = [_xy_of(t, i) for i, t in enumerate(trajectories)]
+    _draw_obstacles(ax, obstacles)
     ax.plot(path.xy[:, 0], path.xy[:, 1], "k--", lw=1.5, label="desired", zorder=3)
     ax.plot(*path.xy[0], "ko", ms=5, zorder=4)
     end_circle = np.linspace(0.0, 2.0 * np.pi, 90)
@@ -68,9 +113,17 @@ def draw_paths(
         lw=0.8,
         zorder=2,
     )
+    marked = False
     for i, xy in enumerate(xys):
         label = labels[i] if labels is not None else ("executed" if i == 0 else None)
-        ax.plot(xy[:, 0], xy[:, 1], lw=1.0, alpha=0.85, label=label, color=f"C{i % 10}")
+        fail = bool(failed[i]) if failed is not None else False
+        colour = f"C{i % 10}"
+        ax.plot(xy[:, 0], xy[:, 1], "--" if fail else "-", lw=1.0, alpha=0.85, label=label,
+                color=colour)  # fmt: skip
+        if fail:
+            ax.plot(*xy[-1], "x", color=colour, ms=7, mew=1.8, zorder=5,
+                    label=None if marked or labels is not None else "failed: end")  # fmt: skip
+            marked = True
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -98,12 +151,15 @@ def plot_paths(
     out_file: str | os.PathLike,
     title: str | None = None,
     labels: Sequence[str] | None = None,
+    obstacles: Sequence[np.ndarray] = (),
+    failed: Sequence[bool] | None = None,
 ) -> None:
-    """Write one figure of ``path`` against the executed ``trajectories`` to ``out_file``."""
+    """Write one figure of ``path`` against the executed ``trajectories`` (and the
+    ``obstacles``, the ``failed`` marks: :func:`draw_paths`) to ``out_file``."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.0, 4.5), layout="constrained")
-    draw_paths(fig.add_subplot(), path, trajectories, labels, title)
+    draw_paths(fig.add_subplot(), path, trajectories, labels, title, True, obstacles, failed)
     _save(fig, out_file)
 
 
@@ -129,7 +185,8 @@ def plot_path_grid(
                 ax.set_axis_off()
                 continue
             panel = row[c]
-            draw_paths(ax, panel.path, panel.trajectories, panel.labels, panel.title, panel.legend)
+            draw_paths(ax, panel.path, panel.trajectories, panel.labels, panel.title,
+                       panel.legend, panel.obstacles, panel.failed)  # fmt: skip
     if title:
         fig.suptitle(title)
     _save(fig, out_file)

@@ -103,6 +103,7 @@ def fake_record(controller, terrain, path, success, crosstrack, speed=0.3, error
         "path": path,
         "success": success,
         "crosstrack_mean_m": crosstrack,
+        "path_xy": [[0.0, 0.0], [3.0, 0.0]],
         "trajectory": [[float(t), float(x), 0.0, 0.0] for t, x in zip(range(n), xs)],
         "energy_J": 100.0,
         "replans": [{"E": e, "E_true": 0.0} for e in errors],
@@ -140,7 +141,7 @@ def test_benchmark_rows_pool_paths_with_wilson_and_bootstrap_intervals():
     assert flat["time_to_goal_s_n"] == 1  # only the success has a time to goal
     # cost of transport from energy and the walked distance (3 m)
     assert flat["cost_of_transport"] == pytest.approx(100.0 / (MASS * 9.81 * 3.0))
-    assert rows == benchmark_rows(records)  # the bootstrap seeds are fixed per cell
+    assert rows == benchmark_rows(records)  # the bootstrap seeds are fixed per record set
     assert math.isnan(rows[3]["E_error_median_m"])
 
 
@@ -216,3 +217,28 @@ def test_a_small_benchmark_runs_end_to_end_with_the_camera(tmp_path):
     assert [c["terrain"] for c in json.loads(r.stdout)["cells"]] == ["boards@0.05"]
     r = evaluate("--config", config, "--terrains", "boards@0.07", "--out", tmp_path / "bad")
     assert r.returncode == 2 and "boards@0.07" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_same_records_give_the_same_interval_in_every_row_and_table():
+    from gaitgraph.report import table1_intervals_markdown
+    from sim.evaluation.intervals import bootstrap_records
+
+    records = [
+        {**fake_record("proposed", "boards@0.15", "1", i % 3 > 0, 0.1 + 0.05 * i), "seed": i}
+        for i in range(8)
+    ]
+    records = [
+        add_metrics({**r, **dict(zip(("family", "level_m"), terrain_of(r)))}, MASS) for r in records
+    ]
+    per_path, pooled = benchmark_rows(records)  # one path: both rows are over the same records
+    assert (per_path["path"], pooled["path"]) == ("1", "all")
+    for key in ("crosstrack_mean_m", "cost_of_transport", "crosstrack_mean_m_success"):
+        for end in ("", "_low", "_high"):
+            assert per_path[key + end] == pooled[key + end]
+    mean, low, high = bootstrap_records(records, "crosstrack_mean_m")
+    assert (pooled["crosstrack_mean_m_low"], pooled["crosstrack_mean_m_high"]) == (low, high)
+    assert f"{mean:.2f} [{low:.2f}, {high:.2f}] m" in table1_intervals_markdown(records)
+    # successes only: the mean over the successful episodes
+    won = [r["crosstrack_mean_m"] for r in records if r["success"]]
+    assert pooled["crosstrack_mean_m_success"] == pytest.approx(np.mean(won))
+    assert pooled["failures_other"] + pooled["failures_time_limit"] == 3

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import subprocess
 import sys
@@ -139,3 +141,30 @@ def test_an_unknown_condition_key_exits_2_naming_it(tmp_path):
     )
     assert r.returncode == 2
     assert "torque" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_report_of_committed_records_has_the_rules_and_obstacles(tmp_path):
+    """A slice of docs/results/paper (two controllers, path 3) rebuilt: the success rules'
+    block, the censoring note, success_rules.md and a path plot with its obstacles."""
+    from pathlib import Path
+
+    from gaitgraph.episode_store import read_records
+    from gaitgraph.evaluation import write_results
+
+    folder = Path(__file__).resolve().parents[2] / "docs" / "results" / "paper"
+    records = [
+        r
+        for r in read_records(folder)
+        if r["path"] == "3" and r["controller"] in ("kent2021", "proposed")
+    ]
+    (tmp_path / "settings.json").write_text((folder / "settings.json").read_text())
+    write_results(records, tmp_path)
+    md = (tmp_path / "table1.md").read_text()
+    assert "**Success under the three rules**" in md and "(c " in md
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "table1.csv").read_text())))
+    assert {"success_end_0.5m_pct", "success_progress_98_pct"} <= set(rows[0])
+    for row in rows:  # every primary success is within 0.5 m of the end too
+        assert float(row["success_end_0.5m_pct"]) >= float(row["success_pct"])
+    assert "Censored:" in (tmp_path / "success_rules.md").read_text()
+    assert "Success under the alternative rules" in (tmp_path / "table1_intervals.md").read_text()
+    assert (tmp_path / "paths_nonflat.png").stat().st_size > 10_000

@@ -80,3 +80,19 @@ def test_bootstrap_is_seeded_skips_undefined_values_and_is_degenerate_for_a_cons
     assert all(math.isnan(v) for v in bootstrap_mean([None, None], seed=0))
     with pytest.raises(ValueError, match="seed"):
         bootstrap_mean([1.0], seed=-1)
+
+
+def test_the_bootstrap_seed_is_a_function_of_the_record_set():
+    from sim.evaluation.intervals import bootstrap_records, record_set_seed
+
+    recs = [
+        {"controller": "proposed", "path": "1", "terrain": "flat", "seed": s, "x": 0.1 * s}
+        for s in range(12)
+    ]
+    assert record_set_seed(recs) == record_set_seed(recs[::-1])  # order does not matter
+    assert record_set_seed(recs) != record_set_seed(recs[1:])
+    assert record_set_seed(recs) != record_set_seed([{**r, "variant": "no_sp"} for r in recs])
+    assert bootstrap_records(recs[::-1], "x") == bootstrap_records(recs, "x")
+    # records where the metric is undefined are not part of the set the mean is over
+    undefined = {"controller": "proposed", "path": "1", "terrain": "flat", "seed": 99, "x": None}
+    assert bootstrap_records([*recs, undefined], "x") == bootstrap_records(recs, "x")
