@@ -120,8 +120,12 @@ def plot_result_paths(
     path_file: str | None = None,
     controller: str | None = None,
     terrain: str | None = None,
+    manifest: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Draw one desired path and the executed paths of ``records`` on it to a PNG.
+    """Draw one desired path and the executed paths of ``records`` on it to a PNG, with
+    each episode's obstacles (regenerated with ``manifest``, the run's settings.json:
+    :mod:`gaitgraph.record_terrain`; none without it) and the failed episodes dashed with
+    an x where they ended.
 
     The path is built-in path ``paths[0]`` (``paths``: one name; an empty list means
     every built-in path, refused) or the CSV ``path_file`` (waypoints in m), and then only
@@ -155,16 +159,30 @@ def plot_result_paths(
                 f"the results hold {names or 'none'}"
             )
         desired = [Path(names[0], np.asarray(records[0]["path_xy"], dtype=float))]
+    from gaitgraph.record_terrain import record_obstacles
+
     trajectories = [np.asarray(r["trajectory"], dtype=float) for r in records]
+    obstacles = [o for r in records if (o := record_obstacles(r, manifest)) is not None]
+    failed = [not r["success"] for r in records]
     # one legend entry per episode while the 10-colour cycle tells them apart; beyond
     # that the legend would fill the figure (matplotlib's layout collapses): one entry
     labels = [f"{r['controller']} {r['terrain']} seed {r['seed']}" for r in records]
-    title = f"path {desired[0].name}"
+    title = (
+        f"path {desired[0].name} (dashed, x: failed)" if any(failed) else f"path {desired[0].name}"
+    )
     draw(
         desired[0],
         trajectories,
         out_file,
         title=title,
         labels=labels if 0 < len(labels) <= 10 else None,
+        obstacles=obstacles,
+        failed=failed,
     )
-    return {"out": str(out_file), "path": desired[0].name, "episodes": len(records)}
+    return {
+        "out": str(out_file),
+        "path": desired[0].name,
+        "episodes": len(records),
+        "failed": sum(failed),
+        "obstacles_drawn": bool(obstacles),
+    }

@@ -274,13 +274,17 @@ def render(controller, path_text, path_file, terrain, seed, time_limit, backend,
 @json_option
 def plot_paths(results, path_text, path_file, controller, terrain, out_file, as_json) -> None:
     """Draw a desired path and the executed paths of episodes (desired vs executed)."""
-    from gaitgraph.episode_store import read_records
+    from gaitgraph.episode_store import read_manifest, read_records
     from gaitgraph.single_episode import plot_result_paths
 
     records = read_records(results) if results is not None else []
+    manifest = None
+    if results is not None:  # the run's settings.json gives the obstacles
+        folder = FilePath(results)
+        manifest = read_manifest(folder if folder.is_dir() else folder.parent)
     summary = plot_result_paths(
         records, out_file, _split(path_text) if path_text else None, path_file,
-        controller, terrain,
+        controller, terrain, manifest,
     )  # fmt: skip
     if as_json:
         emit_json(summary)

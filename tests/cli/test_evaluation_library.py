@@ -150,3 +150,18 @@ def test_plot_result_paths_of_many_episodes_keeps_its_layout(tmp_path):
     summary = plot_result_paths(records, tmp_path / "many.png", paths=["1"], terrain="flat")
     assert summary["episodes"] == 60
     assert (tmp_path / "many.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_result_paths_draws_the_obstacles_and_marks_the_failures(tmp_path):
+    from gaitgraph.episode_store import read_manifest, read_records
+    from gaitgraph.single_episode import plot_result_paths
+
+    folder = Path(__file__).resolve().parents[2] / "docs" / "results" / "paper"
+    records = [r for r in read_records(folder) if r["controller"] == "kent2021"]
+    summary = plot_result_paths(records, tmp_path / "k.png", paths=["3"], terrain="nonflat",
+                                manifest=read_manifest(folder))  # fmt: skip
+    cell = [r for r in records if r["path"] == "3" and r["terrain"] == "nonflat"]
+    assert summary["failed"] == sum(not r["success"] for r in cell) > 0
+    assert summary["obstacles_drawn"]
+    bare = plot_result_paths(records, tmp_path / "b.png", paths=["3"], terrain="nonflat")
+    assert not bare["obstacles_drawn"]  # without the run's settings nothing is guessed

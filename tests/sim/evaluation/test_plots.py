@@ -95,3 +95,29 @@ def test_bad_input_is_a_value_error(tmp_path, trajectories, labels, match):
 def test_missing_directory_is_reported(tmp_path):
     with pytest.raises(FileNotFoundError, match="out_file"):
         plot_paths(builtin_path(1), [], tmp_path / "absent" / "x.png")
+
+
+def test_draw_paths_draws_obstacle_footprints_and_marks_a_failure():
+    from matplotlib.figure import Figure
+
+    from sim.evaluation.plots import draw_paths
+
+    path = builtin_path(1)
+    # one box turned 90 degrees: its footprint is 0.4 m along x, 0.2 m along y
+    obstacles = np.array([[2.0, 0.5, 0.2, 0.4, 0.1, np.pi / 2], [3.0, 0.0, 0.2, 0.2, 0.05, 0.0]])
+    ax = Figure().add_subplot()
+    draw_paths(ax, path, [offset_trajectory(path, 0.1), offset_trajectory(path, 0.3)[:20]],
+               obstacles=[obstacles], failed=[False, True])  # fmt: skip
+    (boxes,) = ax.collections
+    corners = boxes.get_paths()[0].vertices[:4]
+    assert np.ptp(corners[:, 0]) == pytest.approx(0.4) and np.ptp(corners[:, 1]) == pytest.approx(
+        0.2
+    )
+    shades = boxes.get_facecolors()[:, 0]
+    assert shades[0] < shades[1]  # taller is darker
+    styles = [line.get_linestyle() for line in ax.lines]
+    crosses = [line for line in ax.lines if line.get_marker() == "x"]
+    assert len(crosses) == 1 and "--" in styles
+    np.testing.assert_allclose(crosses[0].get_xydata()[0], offset_trajectory(path, 0.3)[19, 1:3])
+    with pytest.raises(ValueError, match="failed: expected 2 flags"):
+        draw_paths(ax, path, [offset_trajectory(path, 0.1)] * 2, failed=[True])
