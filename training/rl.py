@@ -45,6 +45,7 @@ import numpy as np
 import torch
 
 from training.atomic import write_atomic
+from training.learning_curve import plot_learning_curve, schedule_period
 from training.policy import ENV_SCALAR_OBSERVATIONS, GraphPolicy
 from training.ppo import Batch, PPOConfig, ValueNetwork, make_optimizer, ppo_update, seed_of
 
@@ -459,7 +460,7 @@ def train_rl(
         torch.set_num_threads(threads)
     _write_log(out / "log.csv", log)
     save_graph(graph, out / "policy.json")
-    plot_learning_curve(log, out / "learning_curve.png")
+    plot_learning_curve(log, out / "learning_curve.png", _curve_block(config))
     return {"out": str(out), "updates": len(log), "policy": str(out / "policy.json"),
             "log": log[-1] if log else None}  # fmt: skip
 
@@ -538,9 +539,14 @@ def _train_loop(
                 save_graph(policy.graph, out / "policy.json")
                 # Every update, so an interrupted run has its curve too (~0.2 s); inside
                 # the deferred block: a signal landing in matplotlib's import breaks it.
-                plot_learning_curve(log, out / "learning_curve.png")
+                plot_learning_curve(log, out / "learning_curve.png", _curve_block(config))
             if progress:
                 progress(row)
+
+
+def _curve_block(config: RLConfig) -> int:
+    """Updates per block of the learning curve: the terrain schedule's period."""
+    return schedule_period(config.ppo.episodes_per_update, len(config.variants))
 
 
 def _write_log(path: Path, log: Sequence[Mapping[str, Any]]) -> None:
@@ -550,26 +556,3 @@ def _write_log(path: Path, log: Sequence[Mapping[str, Any]]) -> None:
     for row in log:
         writer.writerow({k: row.get(k) for k in LOG_COLUMNS})
     write_atomic(path, buf.getvalue().encode())
-
-
-def plot_learning_curve(log: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """Mean episode return and success rate against the update (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    x = [r["update"] for r in log]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
-    ax1.plot(x, [r["mean_return"] for r in log], marker=".")
-    ax1.set_xlabel("update")
-    ax1.set_ylabel("mean episode return")
-    ax2.plot(x, [r["success_rate"] for r in log], marker=".", color="tab:green")
-    ax2.set_xlabel("update")
-    ax2.set_ylabel("success rate")
-    ax2.set_ylim(-0.05, 1.05)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
