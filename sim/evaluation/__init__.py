@@ -1,15 +1,29 @@
-"""Reading episodes afterwards: metrics, confidence intervals, path plots.
+"""Reading episodes afterwards: metrics, success rules, failure modes, confidence
+intervals, path plots.
 
 :mod:`~sim.evaluation.metrics` (per-episode metrics from a record),
-:mod:`~sim.evaluation.intervals` (Wilson and bootstrap intervals for a benchmark's cells)
-and :mod:`~sim.evaluation.plots` (desired path vs executed trajectories). Builds on
-:mod:`sim.world` (paths) only. Every public name of these modules is re-exported here
-(docs/sim.md).
+:mod:`~sim.evaluation.success_rules` (success under the primary rule and two
+alternatives), :mod:`~sim.evaluation.failure_modes` (how and where episodes fail, b and h
+against the obstacles), :mod:`~sim.evaluation.rule_changes` (where a comparison changes
+with the rule), :mod:`~sim.evaluation.intervals` (Wilson and bootstrap intervals for a
+benchmark's cells) and :mod:`~sim.evaluation.plots` (desired path vs executed
+trajectories). Builds on :mod:`sim.world` (paths) only. Every public name of these
+modules is re-exported here (docs/sim.md).
 """
 
+from sim.evaluation.failure_modes import (
+    FAILURE_MODES,
+    end_progress_fraction,
+    failure_counts,
+    failure_mode,
+    height_summary,
+)
 from sim.evaluation.intervals import (
+    EPISODE_KEY_FIELDS,
     Interval,
     bootstrap_mean,
+    bootstrap_records,
+    record_set_seed,
     wilson,
 )
 from sim.evaluation.metrics import (
@@ -25,18 +39,54 @@ from sim.evaluation.plots import (
     plot_path_grid,
     plot_paths,
 )
+from sim.evaluation.rule_changes import (
+    verdict,
+    verdict_changes,
+    verdict_changes_markdown,
+)
+from sim.evaluation.success_rules import (
+    END_RADIUS_M,
+    PATH_CORRIDOR_M,
+    PROGRESS_FRACTION,
+    RULE_LABELS,
+    RULES,
+    progress_m,
+    stopped_at_goal,
+    success_flags,
+    success_under,
+)
 
 __all__ = [
+    "END_RADIUS_M",
+    "EPISODE_KEY_FIELDS",
     "EpisodeMetrics",
+    "FAILURE_MODES",
     "GRAVITY_MPS2",
     "Interval",
+    "PATH_CORRIDOR_M",
+    "PROGRESS_FRACTION",
     "PathPanel",
+    "RULES",
+    "RULE_LABELS",
     "bootstrap_mean",
+    "bootstrap_records",
     "distance_walked_m",
     "draw_paths",
+    "end_progress_fraction",
     "episode_metrics",
+    "failure_counts",
+    "failure_mode",
+    "height_summary",
     "mechanical_work_j",
     "plot_path_grid",
     "plot_paths",
+    "progress_m",
+    "record_set_seed",
+    "stopped_at_goal",
+    "success_flags",
+    "success_under",
+    "verdict",
+    "verdict_changes",
+    "verdict_changes_markdown",
     "wilson",
 ]
