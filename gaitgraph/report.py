@@ -396,13 +396,14 @@ def rule_changes_markdown(records: Sequence[dict], benchmark_rows: Sequence[dict
         "reach 98 %; under the progress rule they count as failures here, so its verdicts "
         "are only meaningful for episodes that went on past the primary goal.",
         "",
-        "## Per (controller, path, terrain)",
-        "",
-        verdict_changes_markdown(verdict_changes(_rule_entries(records), RULES), RULES, labels),
     ]
-    if benchmark_rows:
+    if benchmark_rows:  # its per-path rows are Table I's cells: listed once, with the pooled
         changes = verdict_changes(_benchmark_entries(benchmark_rows), RULES)
-        lines += ["## Benchmark rows", "", verdict_changes_markdown(changes, RULES, labels)]
+        lines += ["## Benchmark rows (per path and pooled)", ""]
+    else:
+        changes = verdict_changes(_rule_entries(records), RULES)
+        lines += ["## Per (controller, path, terrain)", ""]
+    lines.append(verdict_changes_markdown(changes, RULES, labels))
     return "\n".join(lines)
 
 
