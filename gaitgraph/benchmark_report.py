@@ -75,22 +75,19 @@ def terrain_of(record: dict) -> tuple[str, float]:
 def add_metrics(record: dict, mass_kg: float) -> dict:
     """The record with the derived metrics of :mod:`sim.evaluation.metrics` filled in where
     missing, its success under each rule (``success_<rule>``, the alternatives of
-    :mod:`sim.evaluation.success_rules`) and ``end_progress_fraction``."""
-    from sim.evaluation.failure_modes import end_progress_fraction
+    :mod:`sim.evaluation.success_rules`), ``progress_98_censored`` and
+    ``end_progress_fraction`` (one :func:`~sim.evaluation.success_rules.record_verdicts`)."""
     from sim.evaluation.metrics import episode_metrics
-    from sim.evaluation.success_rules import success_flags
+    from sim.evaluation.success_rules import record_verdicts
 
     derived = episode_metrics(record, mass_kg).as_dict()
-    if not all(f"success_{rule}" in record for rule in ALTERNATIVE_RULES):
-        for rule, ok in success_flags(record).items():
-            if rule != "primary":
-                derived[f"success_{rule}"] = ok
-    if "progress_98_censored" not in record:
-        from sim.evaluation.success_rules import stopped_at_goal
-
-        derived["progress_98_censored"] = stopped_at_goal(record)
-    if "end_progress_fraction" not in record:
-        derived["end_progress_fraction"] = end_progress_fraction(record)
+    names = [f"success_{rule}" for rule in ALTERNATIVE_RULES]
+    if not all(n in record for n in (*names, "progress_98_censored", "end_progress_fraction")):
+        verdicts = record_verdicts(record)
+        for rule in ALTERNATIVE_RULES:
+            derived[f"success_{rule}"] = verdicts["flags"][rule]
+        derived["progress_98_censored"] = verdicts["stopped_at_goal"]
+        derived["end_progress_fraction"] = verdicts["end_progress_fraction"]
     return {**derived, **{k: v for k, v in record.items() if v is not None or k not in derived}}
 
 

@@ -78,16 +78,23 @@ def rule_flags(record: dict) -> dict[str, bool]:
 
 
 def _with_rules(records: Sequence[dict], goal_tolerance_m: float = 0.3) -> list[dict]:
-    """The records with ``success_<rule>`` and ``progress_98_censored``
-    (:func:`sim.evaluation.success_rules.stopped_at_goal`) filled in where missing."""
-    from sim.evaluation.success_rules import stopped_at_goal
+    """The records with ``success_<rule>``, ``progress_98_censored`` and
+    ``end_progress_fraction`` (:func:`sim.evaluation.success_rules.record_verdicts`, one
+    projection per record) filled in where missing."""
+    from sim.evaluation.success_rules import RULES, record_verdicts
 
     out = []
     for rec in records:
-        extra = {f"success_{k}": v for k, v in rule_flags(rec).items() if k != "primary"}
-        if "progress_98_censored" not in rec:
-            extra["progress_98_censored"] = stopped_at_goal(rec, goal_tolerance_m)
-        out.append({**rec, **extra})
+        names = [f"success_{r}" for r in RULES[1:]]
+        names += ["progress_98_censored", "end_progress_fraction"]
+        if all(n in rec for n in names):
+            out.append(dict(rec))
+            continue
+        verdicts = record_verdicts(rec, goal_tolerance_m)
+        extra = {f"success_{k}": v for k, v in verdicts["flags"].items() if k != "primary"}
+        extra["progress_98_censored"] = verdicts["stopped_at_goal"]
+        extra["end_progress_fraction"] = verdicts["end_progress_fraction"]
+        out.append({**extra, **rec})
     return out
 
 

@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from sim.evaluation.success_rules import progress_m
+from sim.evaluation.success_rules import record_verdicts
 
 __all__ = [
     "FAILURE_MODES",
@@ -52,10 +52,7 @@ def failure_counts(records: Sequence[Mapping]) -> dict[str, int]:
 
 def end_progress_fraction(record: Mapping) -> float:
     """Progress at the episode's end / the path's length (0..1; 0 without a trajectory)."""
-    progress, length = progress_m(record)
-    if not len(progress) or length <= 0:
-        return 0.0
-    return float(min(progress[-1] / length, 1.0))
+    return float(record_verdicts(record)["end_progress_fraction"])
 
 
 def height_summary(records: Sequence[Mapping], level_m: float) -> dict[str, float]:

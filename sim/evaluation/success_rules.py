@@ -47,6 +47,7 @@ __all__ = [
     "RULES",
     "RULE_LABELS",
     "progress_m",
+    "record_verdicts",
     "stopped_at_goal",
     "success_flags",
     "success_under",
@@ -84,17 +85,22 @@ def _arrays(record: Mapping) -> tuple[np.ndarray, np.ndarray]:
 
 def _project(path: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(distance m, arc length m of the closest polyline point) of each of ``points``."""
-    a, ab = path[:-1], np.diff(path, axis=0)
-    seg2 = np.einsum("ij,ij->i", ab, ab)
-    seg2 = np.where(seg2 > 0, seg2, 1.0)  # a repeated waypoint: its point, t = 0
-    cumulative = np.concatenate([[0.0], np.cumsum(np.sqrt(np.einsum("ij,ij->i", ab, ab)))])
-    ap = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("ksj,sj->ks", ap, ab) / seg2, 0.0, 1.0)
-    d2 = np.sum((ap - t[..., None] * ab[None]) ** 2, axis=-1)
+    ax, ay = path[:-1, 0], path[:-1, 1]
+    bx, by = path[1:, 0] - ax, path[1:, 1] - ay
+    seg = np.hypot(bx, by)
+    seg2 = np.where(seg > 0, seg * seg, 1.0)  # a repeated waypoint: its point, t = 0
+    cumulative = np.concatenate([[0.0], np.cumsum(seg)])
+    # x and y apart, (T, S) each: the same arithmetic as sim.world.paths, without the
+    # (T, S, 2) temporaries (the reports project every row of every record)
+    px = points[:, :1] - ax[None]
+    py = points[:, 1:2] - ay[None]
+    t = np.clip((px * bx + py * by) / seg2, 0.0, 1.0)
+    px -= t * bx
+    py -= t * by
+    d2 = px * px + py * py
     best = np.argmin(d2, axis=1)
     rows = np.arange(len(points))
-    s = cumulative[best] + t[rows, best] * np.sqrt(np.einsum("ij,ij->i", ab, ab))[best]
-    return np.sqrt(d2[rows, best]), s
+    return np.sqrt(d2[rows, best]), cumulative[best] + t[rows, best] * seg[best]
 
 
 def progress_m(record: Mapping) -> tuple[np.ndarray, float]:
@@ -109,13 +115,36 @@ def progress_m(record: Mapping) -> tuple[np.ndarray, float]:
     return np.maximum.accumulate(on_path), length
 
 
+def record_verdicts(record: Mapping, goal_tolerance_m: float = 0.3) -> dict:
+    """Everything the reports read from one record's trajectory, in one projection:
+    ``flags`` ({rule: success}), ``stopped_at_goal`` (see :func:`stopped_at_goal`) and
+    ``end_progress_fraction`` (progress at the last kept row / the path's length, 0..1)."""
+    path, xy = _arrays(record)
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    if len(xy):
+        dist, s = _project(path, xy)
+        final = float(np.max(np.where(dist <= PATH_CORRIDOR_M, s, 0.0)))
+        to_end = np.hypot(*(xy - path[-1]).T)
+    else:
+        final, to_end = 0.0, np.zeros(0)
+    flags = {
+        "primary": bool(record["success"]),
+        "end_0.5m": bool(np.any(to_end <= END_RADIUS_M)),
+        "progress_98": bool(len(xy)) and final >= PROGRESS_FRACTION * length,
+    }
+    stopped = (
+        flags["primary"]
+        and not flags["progress_98"]
+        and bool(len(xy))
+        and float(to_end[-1]) <= goal_tolerance_m + 1e-9
+    )
+    fraction = min(final / length, 1.0) if length > 0 else 0.0
+    return {"flags": flags, "stopped_at_goal": stopped, "end_progress_fraction": fraction}
+
+
 def success_flags(record: Mapping) -> dict[str, bool]:
     """{rule: success} for every rule of :data:`RULES`."""
-    path, xy = _arrays(record)
-    near_end = bool(len(xy)) and bool(np.any(np.hypot(*(xy - path[-1]).T) <= END_RADIUS_M))
-    progress, length = progress_m(record)
-    reached = bool(len(progress)) and bool(progress[-1] >= PROGRESS_FRACTION * length)
-    return {"primary": bool(record["success"]), "end_0.5m": near_end, "progress_98": reached}
+    return record_verdicts(record)["flags"]
 
 
 def success_under(record: Mapping, rule: str) -> bool:
@@ -131,9 +160,4 @@ def stopped_at_goal(record: Mapping, goal_tolerance_m: float = 0.3) -> bool:
     """Whether the record is a primary success that ended on reaching the goal disc of
     radius ``goal_tolerance_m`` (m) before showing progress >= 98 %, so that its
     ``progress_98`` verdict is censored (see the module docstring)."""
-    if not record["success"]:
-        return False
-    path, xy = _arrays(record)
-    if not len(xy) or np.hypot(*(xy[-1] - path[-1])) > goal_tolerance_m + 1e-9:
-        return False
-    return not success_flags(record)["progress_98"]
+    return record_verdicts(record, goal_tolerance_m)["stopped_at_goal"]

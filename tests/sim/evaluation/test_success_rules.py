@@ -102,3 +102,18 @@ def test_failure_modes_and_heights_of_a_cell():
     assert summary["h_p90_m"] == pytest.approx(0.2)
     assert summary["replans_with_b"] == 4
     assert np.isnan(height_summary([], 0.1)["b_median_m"])
+
+
+def test_progress_is_the_running_maximum_of_sim_world_paths_projection():
+    from sim.world.paths import Path as SimPath
+
+    rec = next(r for r in read_records(ROOT / "docs" / "results" / "paper") if not r["success"])
+    path = SimPath("p", np.asarray(rec["path_xy"], dtype=float))
+    expected, best = [], 0.0
+    for _, x, y, _ in rec["trajectory"][::7]:
+        dist, s = path.project((x, y))
+        best = max(best, s) if dist <= 0.5 else best
+        expected.append(best)
+    progress, length = progress_m({**rec, "trajectory": rec["trajectory"][::7]})
+    assert length == pytest.approx(path.length_m)
+    np.testing.assert_allclose(progress, expected, atol=1e-9)
