@@ -20,6 +20,7 @@ that exception, the exit codes and the one-line message are the command's
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -43,17 +44,23 @@ from gaitgraph.protocol import (
     result_settings,
     summarize_cells,
 )
+from training.atomic import write_atomic
 
 __all__ = [
+    "ABLATION_FILE",
     "CELLS_FILE",
     "EvaluationResult",
     "EvaluationRun",
+    "read_comparisons",
     "read_results",
     "run_evaluation",
+    "write_comparisons",
     "write_results",
 ]
 
 CELLS_FILE = "cells.json"
+#: an ablation's comparisons, kept beside its records (:func:`write_comparisons`)
+ABLATION_FILE = "ablation.json"
 
 #: ``progress(done, total)``: episodes of this run finished (saved or failed) of those to run
 Progress = Callable[[int, int], None]
@@ -95,7 +102,33 @@ def write_results(records: Sequence[Mapping[str, Any]], out: str | Path) -> dict
         json.dump(to_jsonable(summary), fh, indent=1, allow_nan=False)
     if records:  # every episode may have raised (errors.jsonl): no tables then
         write_report(records, out, faults=any("condition" in r for r in records))
+        comparisons = read_comparisons(out)
+        if comparisons:
+            from gaitgraph.ablation_report import write_ablation
+            from sim.world.robot import RobotGeometry
+
+            write_ablation(records, comparisons, out, mass_kg=RobotGeometry().total_mass_kg)
     return summary
+
+
+def write_comparisons(comparisons: Sequence[Any], out: str | Path) -> None:
+    """Keep an ablation's comparisons in ``out/ablation.json`` (so that ``gaitgraph report``
+    rebuilds ``ablation.md`` from the folder alone)."""
+    table = {"comparisons": [dataclasses.asdict(c) for c in comparisons]}
+    write_atomic(Path(out) / ABLATION_FILE, json.dumps(table, indent=1) + "\n")
+
+
+def read_comparisons(out: str | Path) -> tuple[Any, ...]:
+    """The comparisons kept in ``out/ablation.json`` (none when there is no such file)."""
+    from gaitgraph.ablation_config import parse_ablation
+
+    file = Path(out) / ABLATION_FILE
+    if not file.is_file():
+        return ()
+    try:
+        return parse_ablation(json.loads(file.read_text()), str(file))
+    except (ValueError, json.JSONDecodeError) as exc:
+        raise UserError(f"{file}: {exc}") from None
 
 
 def read_results(directory: str | Path) -> tuple[list[dict[str, Any]], bool]:
@@ -149,9 +182,19 @@ class EvaluationRun:
         ``command``: the command-line arguments, kept in ``settings.json``.
         """
         planned = plan_episodes(settings)
+        if settings.ablation:  # a comparison of a variant the run lacks fails before any run
+            names = {ep.key[0] for ep in planned}
+            compared = {n for c in settings.ablation for n in (c.reference, c.variant)}
+            missing = sorted(compared - names)
+            if missing:
+                raise UserError(
+                    f"[ablation]: {missing[0]!r} is compared but not among the controllers"
+                )
         store = EpisodeStore.open(
             Path(out_dir), result_settings(planned), [ep.key for ep in planned], resume, command
         )
+        if settings.ablation:
+            write_comparisons(settings.ablation, store.directory)
         return cls(settings, planned, store)
 
     @property

@@ -85,6 +85,9 @@ EVALUATE_KEYS = (
     "lookahead_m", "control_period_steps", "goal_tolerance_m", "terrain", "graphs", "conditions",
     "controller_options", "benchmark", "variants",
 )  # fmt: skip
+#: where :func:`read_config` puts the file's top-level ``[ablation]`` table in the table it
+#: returns (not a key a user writes inside ``[evaluate]``)
+ABLATION_TABLE = "__ablation__"
 #: keys of a ``[evaluate.variants.NAME]`` table
 VARIANT_KEYS = ("controller", "options", "perception", "graph")
 #: fault-condition keys (``[[evaluate.conditions]]``) -> what they change in an episode
@@ -134,6 +137,9 @@ class EvaluationSettings:
     conditions: tuple[Mapping[str, Any], ...] = ()
     benchmark: Mapping[str, Any] | None = None  # the [evaluate.benchmark] table
     variants: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    # the config's [ablation] comparisons (gaitgraph.ablation_config); they choose what
+    # the report compares, not what an episode does, so they are not result settings
+    ablation: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         if self.paths is not None and self.path_file is not None:
@@ -180,6 +186,10 @@ class EvaluationSettings:
             values["benchmark"] = table["benchmark"]
         if "variants" in table:
             values["variants"] = {k: dict(v) for k, v in dict(table["variants"]).items()}
+        if ABLATION_TABLE in table:
+            from gaitgraph.ablation_config import parse_ablation
+
+            values["ablation"] = parse_ablation(table[ABLATION_TABLE])
         for name, value in overrides.items():
             if value is None:
                 continue
@@ -253,6 +263,14 @@ def read_config(file: str | FilePath | None) -> dict[str, Any]:
         from gaitgraph.benchmark import parse_benchmark
 
         parse_benchmark(table["benchmark"], "[evaluate.benchmark]")  # names a bad key
+    if "ablation" in data:
+        from gaitgraph.ablation_config import parse_ablation
+
+        try:
+            parse_ablation(data["ablation"])
+        except ValueError as exc:
+            raise UserError(f"--config {file}: {exc}") from None
+        table = {**table, ABLATION_TABLE: data["ablation"]}
     return table
 
 
