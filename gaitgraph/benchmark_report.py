@@ -334,7 +334,7 @@ def benchmark_markdown(rows: Sequence[dict]) -> str:
         "recomputed from the trajectories (sim.evaluation.success_rules). (c N): N "
         "episodes succeeded under the primary rule and ended there, at about 96 % of the "
         "path's length, before progress could reach 98 % (the episode stops at the primary "
-        "goal): their progress verdict is censored, not a failure. The other "
+        "goal): their progress verdict is censored and counted as a success. The other "
         "columns: mean [bootstrap 95 % interval, seeded by the set of records] over the "
         "episodes where the metric is defined (time to goal: successes; cost of transport: "
         "episodes that moved; the *successes* columns: the successful episodes only). "

@@ -169,7 +169,7 @@ def table1_markdown(records: Sequence[dict]) -> str:
               "progress ≥ 98 % within 0.5 m of the path). (c N): N episodes succeeded under the "
               "primary rule and ended there, at about 96 % of the path's length, before "
               "progress could reach 98 % (the episode stops at the primary goal): their "
-              "progress verdict is censored, not a failure.", ""]  # fmt: skip
+              "progress verdict is censored and counted as a success.", ""]  # fmt: skip
     for terrain in terrains:
         lines.append(f"*{TERRAIN_LABELS.get(terrain, terrain)}*")
         lines.append("")
@@ -233,7 +233,8 @@ def table1_intervals_markdown(records: Sequence[dict]) -> str:
     )
     lines += ["", "**Success under the alternative rules** (Wilson 95 %: within 0.5 m of the "
               "end; progress ≥ 98 % within 0.5 m of the path; (c N): N primary successes that "
-              "stopped at the primary goal before 98 % progress, censored)", ""]  # fmt: skip
+              "stopped at the primary goal before 98 % progress: censored, counted as successes)",
+              ""]  # fmt: skip
     for terrain in terrains:
         lines += [f"*{TERRAIN_LABELS.get(terrain, terrain)}*", ""]
         lines.append("| | " + " | ".join(_path_label(p) for p in paths) + " |")
@@ -400,8 +401,9 @@ def rule_changes_markdown(records: Sequence[dict], benchmark_rows: Sequence[dict
         "",
         f"Censored: {censored} of {won} primary successes ended at the primary goal (the "
         "episode stops there, at about 96 % of the path's length) before progress could "
-        "reach 98 %; under the progress rule they count as failures here, so its verdicts "
-        "are only meaningful for episodes that went on past the primary goal.",
+        "reach 98 %; under the progress rule they count as successes (censored), so that "
+        "rule separates controllers only through the episodes that did not reach the "
+        "primary goal.",
         "",
     ]
     if benchmark_rows:  # its per-path rows are Table I's cells: listed once, with the pooled

@@ -9,7 +9,8 @@ rule                an episode succeeds when ...
                     limit, without tipping over or getting stuck (``sim.episodes.env``)
 ``end_0.5m``        some trajectory row puts the base within 0.5 m of the last waypoint
 ``progress_98``     some trajectory row has progress >= 98 % of the path's length while the
-                    base is within 0.5 m of the path
+                    base is within 0.5 m of the path (or the episode was stopped at the
+                    primary goal first: censored, counted as a success, see below)
 ==================  =======================================================================
 
 **Progress** is the arc length of the base's closest point on the path polyline (the
@@ -21,11 +22,13 @@ count progress on the later part; the built-in paths do not.
 
 **Censoring.** The env ends an episode when the primary rule succeeds, about 4 % of
 the path's length before its end (0.3 m on paths of 6-7 m), so an episode that succeeded
-under the primary rule has no rows beyond it and rarely shows progress >= 98 %:
-:func:`stopped_at_goal` marks such episodes (primary success, no progress >= 98 %, the
-last row within the goal tolerance), and the reports count them beside the
-``progress_98`` column. The rule is measurable without censoring only on episodes that
-go on past the primary goal.
+under the primary rule has no rows beyond it and rarely shows progress >= 98 %. Such an
+episode (primary success, no progress >= 98 % shown, the last row within the goal
+tolerance: :func:`stopped_at_goal`) **counts as a success under** ``progress_98``: it
+ended at the path's end, and what it would have done over the last 2 % cannot be
+observed. The reports count these censored successes beside the column (``(c N)``), so a
+reader sees how much of the rule's rate rests on them; the rule separates controllers
+only through the episodes that did not reach the primary goal.
 
 Both alternatives read only the trajectory ([t, x, y, yaw] rows at >= 10 Hz) and
 ``path_xy``, so a primary success counts under an alternative only if its trajectory
@@ -127,17 +130,21 @@ def record_verdicts(record: Mapping, goal_tolerance_m: float = 0.3) -> dict:
         to_end = np.hypot(*(xy - path[-1]).T)
     else:
         final, to_end = 0.0, np.zeros(0)
-    flags = {
-        "primary": bool(record["success"]),
-        "end_0.5m": bool(np.any(to_end <= END_RADIUS_M)),
-        "progress_98": bool(len(xy)) and final >= PROGRESS_FRACTION * length,
-    }
+    progressed = bool(len(xy)) and final >= PROGRESS_FRACTION * length
+    primary = bool(record["success"])
     stopped = (
-        flags["primary"]
-        and not flags["progress_98"]
+        primary
+        and not progressed
         and bool(len(xy))
         and float(to_end[-1]) <= goal_tolerance_m + 1e-9
     )
+    flags = {
+        "primary": primary,
+        "end_0.5m": bool(np.any(to_end <= END_RADIUS_M)),
+        # a censored episode (the env stopped it at the primary goal, at the path's end)
+        # counts: the rule cannot be observed past the env's stop, and the robot was there
+        "progress_98": progressed or stopped,
+    }
     fraction = min(final / length, 1.0) if length > 0 else 0.0
     return {"flags": flags, "stopped_at_goal": stopped, "end_progress_fraction": fraction}
 

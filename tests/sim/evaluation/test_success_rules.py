@@ -58,8 +58,11 @@ def test_an_episode_that_tipped_counts_only_if_it_got_there_before():
 
 def test_the_primary_rule_is_the_records_flag_and_unknown_rules_are_refused():
     rec = record([(0, 0), (4.8, 0)], success=True, reason=None)
-    assert success_under(rec, "primary") and not success_under(rec, "progress_98")
-    assert stopped_at_goal(rec)  # ended in the 0.3 m disc before 98 %: censored
+    assert success_under(rec, "primary")
+    assert stopped_at_goal(rec)  # ended in the 0.3 m disc before 98 %: censored ...
+    assert success_under(rec, "progress_98")  # ... and counted as a success
+    unfinished = record([(0, 0), (4.8, 0)], success=False)  # the same rows, not stopped
+    assert not success_under(unfinished, "progress_98")
     assert not stopped_at_goal(record([(0, 0), (4.8, 0)]))  # not a primary success
     with pytest.raises(ValueError, match="rule: expected one of"):
         success_under(rec, "end_1m")
