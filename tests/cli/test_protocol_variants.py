@@ -112,3 +112,59 @@ def test_records_of_a_variant_carry_its_name(tmp_path):
     assert all("B_query" in r for r in feedback["replans"])  # the variant's option ran
     plain = [r for r in records if r["controller"] == "baseline"][0]
     assert all("B_query" not in r for r in plain["replans"])
+
+
+ABLATION_CONFIG = """
+[evaluate]
+controllers = ["baseline", "baseline_feedback"]
+paths = [1]
+terrains = ["flat"]
+repeats = 2
+executor = "serial"
+time_limit_s = 3.0
+
+[evaluate.variants.baseline_feedback]
+controller = "baseline"
+options = { curvature_gain = 0.5 }
+
+[[ablation.comparisons]]
+effect = "curvature feedback on"
+family = "ours"
+reference = "baseline"
+variant = "baseline_feedback"
+"""
+
+
+def test_an_ablation_config_writes_its_paired_report_and_report_rebuilds_it(tmp_path):
+    from gaitgraph.cli import main as cli_main
+
+    config = tmp_path / "ablation.toml"
+    config.write_text(ABLATION_CONFIG)
+    settings = EvaluationSettings.from_table(read_config(config))
+    assert [c.variant for c in settings.ablation] == ["baseline_feedback"]
+    out = tmp_path / "out"
+    run_evaluation(settings, out)
+    text = (out / "ablation.md").read_text()
+    assert "baseline_feedback − baseline" in text and "| flat | 2 |" in text
+    assert (out / "forest.png").stat().st_size > 0
+    (out / "ablation.md").unlink()
+    with pytest.raises(SystemExit) as exit_info:
+        cli_main(["report", str(out)])
+    assert exit_info.value.code in (0, None)
+    assert (out / "ablation.md").read_text() == text  # from the folder alone
+
+
+def test_an_ablation_comparing_a_variant_the_run_lacks_is_refused_before_it_runs(tmp_path):
+    config = tmp_path / "ablation.toml"
+    config.write_text(ABLATION_CONFIG.replace('variant = "baseline_feedback"', 'variant = "x"'))
+    settings = EvaluationSettings.from_table(read_config(config))
+    with pytest.raises(UserError, match="'x' is compared"):
+        run_evaluation(settings, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_malformed_ablation_table_is_refused_naming_it(tmp_path):
+    config = tmp_path / "ablation.toml"
+    config.write_text(ABLATION_CONFIG.replace('family = "ours"', 'familly = "ours"'))
+    with pytest.raises(UserError, match="familly"):
+        read_config(config)
