@@ -23,7 +23,7 @@ from gaitgraph.ablation_report import (
     write_ablation,
 )
 
-RECORDS = Path(__file__).resolve().parents[2] / "docs" / "results" / "paper_no_feedback"
+RECORDS = Path(__file__).resolve().parents[2] / "docs" / "results" / "paper"
 KENT_TO_PROPOSED = Comparison("controller", "paper loop", "kent2021", "proposed")
 
 

@@ -12,7 +12,7 @@ import pytest
 from cpg import candidate_scores
 from sim.evaluation.choices import choice_counts, replan_choice
 
-RECORDS = Path(__file__).resolve().parents[3] / "docs" / "results" / "paper_no_feedback"
+RECORDS = Path(__file__).resolve().parents[3] / "docs" / "results" / "paper"
 
 
 def _replan(probs, t_p, **extra) -> dict:
