@@ -31,7 +31,8 @@ KENT_TO_PROPOSED = Comparison("controller", "paper loop", "kent2021", "proposed"
 def records():
     from gaitgraph.episode_store import read_records
 
-    return read_records(RECORDS)
+    # the paper's loop: Kent et al. and proposed (the baseline is not compared here)
+    return [r for r in read_records(RECORDS) if r["controller"] in ("kent2021", "proposed")]
 
 
 @pytest.fixture(scope="module")

@@ -84,7 +84,8 @@ def test_a_malformed_replan_names_the_field():
 def paper_records():
     from gaitgraph.episode_store import read_records
 
-    return read_records(RECORDS)
+    # the paper's loop: Kent et al. and proposed (the baseline is not compared here)
+    return [r for r in read_records(RECORDS) if r["controller"] in ("kent2021", "proposed")]
 
 
 def test_the_committed_paper_loop_records(paper_records):
