@@ -20,6 +20,7 @@ graph) has probability zero.
 | `beam`      | BeamSearch   | approximate; exact at full width            |
 | `sample`    | Sampler      | samples exactly; top-k among distinct draws |
 | `pyro`      | PyroMAP      | exact MAP; 2..k from temperature-1 draws    |
+| `bp`        | LoopyBP      | approximate MAP (max-product); exact on trees |
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from pgm.infer.beam import BeamSearch
 from pgm.infer.candidates import Candidates, impossible_message, rank
 from pgm.infer.enumerate import Enumerate
 from pgm.infer.exact import Exact
+from pgm.infer.loopy_bp import LoopyBP
 from pgm.infer.marginals import Marginals, log_partition, marginals
 from pgm.infer.pyro import PyroMAP
 from pgm.infer.sample import Sampler
@@ -52,6 +54,7 @@ __all__ = [
     "Candidates",
     "Enumerate",
     "Exact",
+    "LoopyBP",
     "Marginals",
     "PyroMAP",
     "Sampler",
@@ -85,6 +88,7 @@ class Backend(Protocol):
 BACKENDS: Mapping[str, type[Backend]] = MappingProxyType(
     {
         "beam": BeamSearch,
+        "bp": LoopyBP,
         "enumerate": Enumerate,
         "exact": Exact,
         "pyro": PyroMAP,

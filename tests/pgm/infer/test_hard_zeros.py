@@ -35,6 +35,9 @@ def _with_zeros(graph, context, seed, fraction):
 
 @pytest.mark.graphs(2)
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
+# max-product loopy BP need not converge on a loopy graph (it says so, with this warning);
+# what this test checks is its answer, which is never a zero-probability assignment
+@pytest.mark.filterwarnings("ignore::pgm.infer.loopy_bp.BPConvergenceWarning")
 def test_no_backend_returns_a_zero_probability_assignment(graph_case, backend):
     graph, context, seed = graph_case
     tables = _with_zeros(graph, context, seed, 0.4)

@@ -16,12 +16,13 @@ def tiny():
     )
 
 
-def test_registry_lists_the_five_backends():
-    assert sorted(BACKENDS) == ["beam", "enumerate", "exact", "pyro", "sample"]
+def test_registry_lists_the_six_backends():
+    assert sorted(BACKENDS) == ["beam", "bp", "enumerate", "exact", "pyro", "sample"]
 
 
 def test_unknown_backend_lists_the_known_ones(tiny):
-    with pytest.raises(SpecError, match="unknown backend 'nope'; known backends: beam, enumerate"):
+    known = "known backends: beam, bp, enumerate"
+    with pytest.raises(SpecError, match=f"unknown backend 'nope'; {known}"):
         infer(tiny, None, 1, "nope")
 
 

@@ -1,0 +1,324 @@
+"""Many evidence sets at once: sum-product elimination with a batch axis.
+
+``batched_marginals(graph, evidences)`` answers ``marginals(graph, evidence=e)`` for
+every ``e`` in ``evidences`` in one vectorised pass instead of a Python loop. The
+evidence is not sliced into the tables (each set would need its own order and shapes):
+it enters as one log-indicator per observed variable, ``(B, size)`` with ``0`` at the
+observed value and ``-inf`` elsewhere (``0`` everywhere in rows that do not observe it),
+added to that variable's bucket. Every table then carries a leading batch axis (of
+length ``B``, or 1 when it does not depend on the evidence and broadcasts), and one
+elimination along the graph's min-fill order for *no* evidence, followed by one
+downward pass, gives every row's marginals, log Z and the marginal of every factor's
+scope (:func:`batched_tables`; EM reads the latter as expected counts).
+
+Cost: ``B × Σ_cliques Π sizes`` entries per pass, the same cliques for every row; the
+batch is cut into chunks so that the conditionals kept for the downward pass stay
+within ``memory_budget`` bytes. A row whose evidence has probability zero has log Z =
+``-inf`` (``ImpossibleEvidenceError`` names the rows, unless ``impossible="nan"``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pgm.context import Context
+from pgm.errors import ImpossibleEvidenceError, SpecError
+from pgm.graph import FactorGraph
+from pgm.infer.budget import DEFAULT_MEMORY_BUDGET, check_budget
+from pgm.infer.marginals import Marginals
+from pgm.tables import LogTables, evaluate, logsumexp
+from pgm.variables import Value
+
+__all__ = [
+    "BatchMarginals",
+    "BatchedResult",
+    "batched_marginals",
+    "batched_tables",
+    "evidence_matrix",
+]
+
+_IMPOSSIBLE = ("raise", "nan")
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One bucket of the batched elimination (structure only, shared by all rows)."""
+
+    var: int
+    axes: tuple[int, ...]  # the clique, sorted
+    inputs: tuple[int, ...]  # leaf tables (< leaves) or earlier steps' messages (leaves + i)
+    parent: int  # step that receives the message, -1: a root
+    factors: tuple[int, ...]  # factors first absorbed here (their scope ⊆ axes)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    steps: tuple[_Step, ...]
+    constants: tuple[int, ...]  # factors without axes (conditioned away)
+    states: int  # Σ clique states
+
+
+def _plan(tables: LogTables, order: tuple[int, ...]) -> _Plan:
+    leaves = len(tables.axes)
+    live: list[tuple[frozenset[int], int]] = [
+        (frozenset(a), j) for j, a in enumerate(tables.axes) if a
+    ]
+    constants = tuple(j for j, a in enumerate(tables.axes) if not a)
+    position = {v: i for i, v in enumerate(order)}
+    steps: list[_Step] = []
+    parents: dict[int, int] = {}
+    for i, v in enumerate(order):
+        bucket = [item for item in live if v in item[0]]
+        live = [item for item in live if v not in item[0]]
+        axes = tuple(sorted({v}.union(*(s for s, _ in bucket))))
+        sep = frozenset(axes) - {v}
+        if sep:
+            live.append((sep, leaves + i))
+            parents[i] = min(position[a] for a in sep)
+        steps.append(
+            _Step(
+                v, axes, tuple(j for _, j in bucket), -1, tuple(j for _, j in bucket if j < leaves)
+            )
+        )
+    steps = [
+        _Step(s.var, s.axes, s.inputs, parents.get(i, -1), s.factors) for i, s in enumerate(steps)
+    ]
+    states = sum(math.prod(tables.sizes[a] for a in s.axes) for s in steps)
+    return _Plan(tuple(steps), constants, states)
+
+
+def _lay_out(values: np.ndarray, axes: tuple[int, ...], target: tuple[int, ...]) -> np.ndarray:
+    """``values`` ``(b, *sizes of axes)`` viewed over ``(b, *target)`` (size 1 where absent)."""
+    if axes == target:
+        return values
+    lead = dict(zip(axes, values.shape[1:]))
+    return values.reshape((values.shape[0], *[lead.get(t, 1) for t in target]))
+
+
+def evidence_matrix(graph: FactorGraph, evidences: Sequence[Mapping[str, Value]]) -> np.ndarray:
+    """Evidence sets as value indices ``(B, n)`` (``-1``: not observed), checked."""
+    if isinstance(evidences, Mapping) or not isinstance(evidences, Sequence):
+        raise SpecError(
+            f"evidences must be a list of mappings name -> value, got {type(evidences).__name__}"
+        )
+    out = np.full((len(evidences), len(graph.variables)), -1, dtype=np.intp)
+    for b, ev in enumerate(evidences):
+        try:
+            for v, i in graph.evidence_indices(ev).items():
+                out[b, v] = i
+        except SpecError as exc:
+            raise SpecError(f"evidences[{b}]: {exc}") from None
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class BatchedResult:
+    """Per row of the batch: log Z ``(B,)``, log-marginals of every variable (list over
+    variables of ``(B, size)``) and, when asked, of every factor's scope (list over
+    factors of ``(B, *sizes of tables.axes[f])``; ``None`` for factors without axes)."""
+
+    log_z: np.ndarray
+    log_marginals: list[np.ndarray]
+    log_factor_marginals: list[np.ndarray | None] | None
+
+
+def batched_tables(
+    tables: LogTables,
+    order: tuple[int, ...],
+    observed: np.ndarray,
+    *,
+    factor_marginals: bool = False,
+    memory_budget: int = DEFAULT_MEMORY_BUDGET,
+    plan: _Plan | None = None,
+) -> BatchedResult:
+    """Sum-product with a batch axis over ``tables`` (unconditioned) along ``order``.
+
+    ``observed`` ``(B, n)`` holds each row's value index per variable, ``-1`` where the
+    row does not observe it. Rows whose evidence is impossible get ``log_z = -inf`` and
+    NaN marginals.
+    """
+    observed = np.asarray(observed)
+    if observed.ndim != 2 or observed.shape[1] != len(tables.sizes):
+        raise SpecError(
+            f"observed must have shape (B, {len(tables.sizes)}), got {list(observed.shape)}"
+        )
+    plan = plan or _plan(tables, order)
+    rows = observed.shape[0]
+    chunk = max(1, min(rows, memory_budget // max(1, 3 * 8 * plan.states)))
+    parts = [
+        _run(tables, plan, observed[lo : lo + chunk], factor_marginals)
+        for lo in range(0, max(rows, 1), chunk)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    log_z = np.concatenate([p.log_z for p in parts])
+    margs = [np.concatenate([p.log_marginals[v] for p in parts]) for v in range(len(tables.sizes))]
+    fm = None
+    if factor_marginals:
+        fm = [
+            None
+            if parts[0].log_factor_marginals[f] is None
+            else np.concatenate([p.log_factor_marginals[f] for p in parts])
+            for f in range(len(tables.axes))
+        ]
+    return BatchedResult(log_z, margs, fm)
+
+
+def _indicators(observed: np.ndarray, sizes: tuple[int, ...]) -> dict[int, np.ndarray]:
+    out = {}
+    for v in np.flatnonzero((observed >= 0).any(axis=0)):
+        col = observed[:, v]
+        ind = np.zeros((col.shape[0], sizes[v]))
+        seen = col >= 0
+        ind[seen] = -np.inf
+        ind[np.flatnonzero(seen), col[seen]] = 0.0
+        out[int(v)] = ind
+    return out
+
+
+def _run(tables: LogTables, plan: _Plan, observed: np.ndarray, want_factors: bool) -> BatchedResult:
+    rows, sizes = observed.shape[0], tables.sizes
+    indicators = _indicators(observed, sizes)
+    leaves = len(tables.axes)
+    msgs: dict[int, tuple[tuple[int, ...], np.ndarray]] = {
+        j: (a, t[None]) for j, (a, t) in enumerate(zip(tables.axes, tables.tables)) if a
+    }
+    log_z = np.zeros(rows)
+    for j in plan.constants:
+        log_z = log_z + float(tables.tables[j])
+    conds: list[np.ndarray] = []
+    for i, step in enumerate(plan.steps):
+        terms = [msgs.pop(m) for m in step.inputs]
+        if step.var in indicators:
+            terms.append(((step.var,), indicators[step.var]))
+        combined = np.zeros((1, *[sizes[a] for a in step.axes]))
+        for a, t in terms:
+            combined = combined + _lay_out(t, a, step.axes)
+        j = 1 + step.axes.index(step.var)
+        message = logsumexp(combined, axis=j, keepdims=True)
+        finite = np.isfinite(message)
+        conds.append(np.where(finite, combined - np.where(finite, message, 0.0), -np.inf))
+        message = np.squeeze(message, axis=j)
+        sep = step.axes[: j - 1] + step.axes[j:]
+        if sep:
+            msgs[leaves + i] = (sep, message)
+        else:
+            log_z = log_z + message
+    # downward: parents come after their children in the order
+    cliques: list[np.ndarray | None] = [None] * len(plan.steps)
+    for i in range(len(plan.steps) - 1, -1, -1):
+        step = plan.steps[i]
+        if step.parent < 0:
+            cliques[i] = conds[i]
+            continue
+        parent = plan.steps[step.parent]
+        sep = tuple(a for a in step.axes if a != step.var)
+        drop = tuple(1 + k for k, a in enumerate(parent.axes) if a not in sep)
+        p_sep = logsumexp(cliques[step.parent], axis=drop) if drop else cliques[step.parent]
+        cliques[i] = _lay_out(p_sep, sep, step.axes) + conds[i]
+    bad = ~np.isfinite(log_z)
+    margs: list[np.ndarray] = [np.empty(0)] * len(sizes)
+    fmargs: list[np.ndarray | None] | None = [None] * leaves if want_factors else None
+    for i, step in enumerate(plan.steps):
+        c = np.broadcast_to(cliques[i], (rows, *cliques[i].shape[1:]))
+        drop = tuple(1 + k for k, a in enumerate(step.axes) if a != step.var)
+        margs[step.var] = _normalised(logsumexp(c, axis=drop) if drop else c, bad)
+        if fmargs is not None:
+            for f in step.factors:
+                fa = tables.axes[f]
+                drop = tuple(1 + k for k, a in enumerate(step.axes) if a not in fa)
+                fmargs[f] = _normalised(logsumexp(c, axis=drop) if drop else c, bad)
+    return BatchedResult(log_z, margs, fmargs)
+
+
+def _normalised(logp: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """Log-probabilities normalised per row (the clique marginals are, up to rounding)."""
+    axes = tuple(range(1, logp.ndim))
+    norm = logsumexp(logp, axis=axes, keepdims=True)
+    out = logp - np.where(np.isfinite(norm), norm, 0.0)
+    if bad.any():
+        out = np.array(out)
+        out[bad] = np.nan
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class BatchMarginals:
+    """The answers to ``B`` marginal queries on one graph.
+
+    | field         | type                     | meaning                                     |
+    |---------------|--------------------------|---------------------------------------------|
+    | probs         | name → (B, size) array   | p(x_v = value_i | evidence_b) per row; an   |
+    |               |                          | observed variable's row is its point mass   |
+    | log_partition | (B,) array               | log Z per row (nats; BN: log P(evidence_b)) |
+    | evidence      | tuple of name → value    | the evidence sets, in order                 |
+    | stats         | mapping                  | ``batch``, ``chunks``, ``search_ms``, ...   |
+
+    ``result[b]`` is the :class:`Marginals` that ``marginals(graph, evidence=evidence[b])``
+    returns (observed variables left out), ``len(result)`` is ``B``.
+    """
+
+    probs: Mapping[str, np.ndarray]
+    log_partition: np.ndarray
+    evidence: tuple[Mapping[str, Value], ...]
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.log_partition.shape[0])
+
+    def __getitem__(self, b: int) -> Marginals:
+        ev = self.evidence[b]
+        probs = {name: p[b] for name, p in self.probs.items() if name not in ev}
+        return Marginals(probs, float(self.log_partition[b]), dict(ev), "exact", dict(self.stats))
+
+
+def batched_marginals(
+    graph: FactorGraph,
+    evidences: Sequence[Mapping[str, Value]],
+    context: Context | Mapping[str, float] | None = None,
+    *,
+    memory_budget: int = DEFAULT_MEMORY_BUDGET,
+    impossible: str = "raise",
+) -> BatchMarginals:
+    """``marginals(graph, context, evidence=e)`` for every ``e`` in ``evidences``, vectorised.
+
+    Each evidence set may observe different variables. ``impossible="raise"`` (default)
+    raises :class:`ImpossibleEvidenceError` naming the rows whose evidence has
+    probability zero; ``"nan"`` returns them with log Z = ``-inf`` and NaN marginals.
+    The one elimination (no evidence, min-fill order) is costed against
+    ``memory_budget`` like :func:`pgm.marginals`, and the batch is chunked to fit it.
+    """
+    if impossible not in _IMPOSSIBLE:
+        raise SpecError(f"impossible must be one of {list(_IMPOSSIBLE)}, got {impossible!r}")
+    evidences = tuple(evidences) if isinstance(evidences, list) else evidences
+    observed = evidence_matrix(graph, evidences)
+    t0 = time.perf_counter()
+    tables = evaluate(graph, context)
+    order = graph.elimination_order()
+    cost = check_budget("batched_marginals", tables, order, 1, memory_budget, graph)
+    plan = graph.memo(("batched plan",), lambda: _plan(tables, order))
+    result = batched_tables(tables, order, observed, memory_budget=memory_budget, plan=plan)
+    if impossible == "raise" and observed.shape[0]:
+        bad = np.flatnonzero(~np.isfinite(result.log_z))
+        if bad.size:
+            raise ImpossibleEvidenceError(
+                f"batched_marginals: the evidence of rows {bad[:10].tolist()}"
+                f"{' …' if bad.size > 10 else ''} ({bad.size} of {observed.shape[0]}) has "
+                f"probability zero"
+            )
+    probs = {v.name: np.exp(result.log_marginals[i]) for i, v in enumerate(graph.variables)}
+    chunk = max(1, min(len(observed), memory_budget // max(1, 3 * 8 * plan.states)))
+    stats = {
+        "batch": int(observed.shape[0]),
+        "chunks": math.ceil(observed.shape[0] / chunk) if len(observed) else 0,
+        "induced_width": cost.induced_width,
+        "clique_states": plan.states,
+        "search_ms": (time.perf_counter() - t0) * 1e3,
+    }
+    return BatchMarginals(probs, result.log_z, tuple(dict(e) for e in evidences), stats)
