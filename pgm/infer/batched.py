@@ -44,6 +44,7 @@ __all__ = [
 ]
 
 _IMPOSSIBLE = ("raise", "nan")
+SPACES = ("prob", "log")
 
 
 @dataclass(frozen=True)
@@ -136,12 +137,14 @@ def batched_tables(
     factor_marginals: bool = False,
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
     plan: _Plan | None = None,
+    space: str = "prob",
 ) -> BatchedResult:
     """Sum-product with a batch axis over ``tables`` (unconditioned) along ``order``.
 
     ``observed`` ``(B, n)`` holds each row's value index per variable, ``-1`` where the
     row does not observe it. Rows whose evidence is impossible get ``log_z = -inf`` and
-    NaN marginals.
+    NaN marginals. ``space="prob"`` (default) multiplies scaled probabilities,
+    ``"log"`` adds log-potentials with ``logsumexp`` (slower; no underflow at all).
     """
     observed = np.asarray(observed)
     if observed.ndim != 2 or observed.shape[1] != len(tables.sizes):
@@ -151,9 +154,18 @@ def batched_tables(
     plan = plan or _plan(tables, order)
     rows = observed.shape[0]
     chunk = max(1, min(rows, memory_budget // max(1, 3 * 8 * plan.states)))
+    if space not in SPACES:
+        raise SpecError(f"space must be one of {list(SPACES)}, got {space!r}")
+    run = _run_prob if space == "prob" else _run
+    if rows == 0:
+        empty = [np.zeros((0, s)) for s in tables.sizes]
+        fm = None
+        if factor_marginals:
+            fm = [np.zeros((0, *[tables.sizes[x] for x in a])) if a else None for a in tables.axes]
+        return BatchedResult(np.zeros(0), empty, fm)
     parts = [
-        _run(tables, plan, observed[lo : lo + chunk], factor_marginals)
-        for lo in range(0, max(rows, 1), chunk)
+        run(tables, plan, observed[lo : lo + chunk], factor_marginals)
+        for lo in range(0, rows, chunk)
     ]
     if len(parts) == 1:
         return parts[0]
@@ -235,6 +247,101 @@ def _run(tables: LogTables, plan: _Plan, observed: np.ndarray, want_factors: boo
                 drop = tuple(1 + k for k, a in enumerate(step.axes) if a not in fa)
                 fmargs[f] = _normalised(logsumexp(c, axis=drop) if drop else c, bad)
     return BatchedResult(log_z, margs, fmargs)
+
+
+def _row_scale(values: np.ndarray) -> np.ndarray:
+    """Per-row maximum ``(b,)`` of ``values`` ``(b, ...)`` (0 where the row is all zero)."""
+    return values.reshape(values.shape[0], -1).max(axis=1) if values.size else np.zeros(0)
+
+
+def _divide_rows(values: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    safe = np.where(scale > 0, scale, 1.0)
+    return values / safe.reshape((-1,) + (1,) * (values.ndim - 1))
+
+
+def _run_prob(
+    tables: LogTables, plan: _Plan, observed: np.ndarray, want_factors: bool
+) -> BatchedResult:
+    """:func:`_run` in probability space: every table is divided by its largest entry and
+    every bucket's product and message by their per-row maxima (the logs of these
+    scales add up to log Z), so products and sums replace ``logsumexp``. An entry can
+    underflow only when it is below 1e-308 of its row's maximum in that bucket, where it
+    cannot change a marginal."""
+    rows, sizes = observed.shape[0], tables.sizes
+    leaves = len(tables.axes)
+    indicators = {
+        v: np.isfinite(ind).astype(np.float64) for v, ind in _indicators(observed, sizes).items()
+    }
+    log_z = np.zeros(rows)
+    msgs: dict[int, tuple[tuple[int, ...], np.ndarray]] = {}
+    for j, (a, t) in enumerate(zip(tables.axes, tables.tables)):
+        if not a:
+            log_z = log_z + float(t)
+            continue
+        top = float(np.max(t))
+        top = top if np.isfinite(top) else 0.0
+        msgs[j] = (a, np.exp(np.asarray(t) - top)[None])
+        log_z = log_z + top
+    conds: list[np.ndarray] = []
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
+        for i, step in enumerate(plan.steps):
+            terms = [msgs.pop(m) for m in step.inputs]
+            if step.var in indicators:
+                terms.append(((step.var,), indicators[step.var]))
+            combined = _lay_out(terms[0][1], terms[0][0], step.axes)
+            for a, t in terms[1:]:
+                combined = combined * _lay_out(t, a, step.axes)
+            if combined.shape[1:] != tuple(sizes[a] for a in step.axes):
+                combined = np.broadcast_to(
+                    combined, (combined.shape[0], *[sizes[a] for a in step.axes])
+                )
+            scale = _row_scale(combined)
+            combined = _divide_rows(combined, scale)
+            log_z = log_z + np.log(scale)
+            j = 1 + step.axes.index(step.var)
+            total = combined.sum(axis=j, keepdims=True)
+            conds.append(np.where(total > 0, combined / np.where(total > 0, total, 1.0), 0.0))
+            message = np.squeeze(total, axis=j)
+            sep = step.axes[: j - 1] + step.axes[j:]
+            if sep:
+                scale = _row_scale(message)
+                msgs[leaves + i] = (sep, _divide_rows(message, scale))
+                log_z = log_z + np.log(scale)
+            else:
+                log_z = log_z + np.log(message)
+        cliques: list[np.ndarray | None] = [None] * len(plan.steps)
+        for i in range(len(plan.steps) - 1, -1, -1):
+            step = plan.steps[i]
+            if step.parent < 0:
+                cliques[i] = conds[i]
+                continue
+            parent = plan.steps[step.parent]
+            sep = tuple(a for a in step.axes if a != step.var)
+            drop = tuple(1 + k for k, a in enumerate(parent.axes) if a not in sep)
+            p_sep = cliques[step.parent].sum(axis=drop) if drop else cliques[step.parent]
+            cliques[i] = _lay_out(p_sep, sep, step.axes) * conds[i]
+        bad = ~np.isfinite(log_z)
+        margs: list[np.ndarray] = [np.empty(0)] * len(sizes)
+        fmargs: list[np.ndarray | None] | None = [None] * leaves if want_factors else None
+        for i, step in enumerate(plan.steps):
+            c = np.broadcast_to(cliques[i], (rows, *cliques[i].shape[1:]))
+            drop = tuple(1 + k for k, a in enumerate(step.axes) if a != step.var)
+            margs[step.var] = _log_normalised(c.sum(axis=drop) if drop else c, bad)
+            if fmargs is not None:
+                for f in step.factors:
+                    fa = tables.axes[f]
+                    drop = tuple(1 + k for k, a in enumerate(step.axes) if a not in fa)
+                    fmargs[f] = _log_normalised(c.sum(axis=drop) if drop else c, bad)
+    return BatchedResult(log_z, margs, fmargs)
+
+
+def _log_normalised(p: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    total = p.reshape(p.shape[0], -1).sum(axis=1).reshape((-1,) + (1,) * (p.ndim - 1))
+    out = np.log(p / np.where(total > 0, total, 1.0))
+    if bad.any():
+        out = np.array(out)
+        out[bad] = np.nan
+    return out
 
 
 def _normalised(logp: np.ndarray, bad: np.ndarray) -> np.ndarray:
