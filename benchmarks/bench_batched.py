@@ -96,8 +96,7 @@ def main() -> None:
         print(
             f"| pgmpy VariableElimination.query, one variable, first {len(few)} sets | "
             f"{per * len(few):.3f} s | {per * 1e3:.3f} ms | "
-            f"{batch_s / len(evidences) and per / (batch_s / len(evidences)):.0f}× slower "
-            f"than batched per set |"
+            f"{per / (batch_s / len(evidences)):.0f}× the batched time per set |"
         )
     print(f"largest difference batched vs single (marginals, log Z): {diff:.2e}")
     print(f"batch chunks: {batch.stats['chunks']}, clique states: {batch.stats['clique_states']}")

@@ -15,11 +15,13 @@ from pgm.infer import (
     Backend,
     Candidates,
     Marginals,
+    batched_marginals,
     infer,
     log_partition,
     make_backend,
     marginals,
     search,
+    solve,
 )
 from pgm.presets import fig5_graph, kent2021_graph
 from pgm.score import score
@@ -43,6 +45,7 @@ __all__ = [
     "SpecError",
     "TabularFactor",
     "Variable",
+    "batched_marginals",
     "draw_png",
     "evaluate",
     "fig5_graph",
@@ -58,5 +61,6 @@ __all__ = [
     "save_graph",
     "score",
     "search",
+    "solve",
     "to_dot",
 ]

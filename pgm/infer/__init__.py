@@ -36,6 +36,8 @@ import numpy as np
 from pgm.context import Context
 from pgm.errors import ImpossibleEvidenceError, MemoryBudgetError, SpecError
 from pgm.graph import FactorGraph
+from pgm.infer.auto import Answer, solve
+from pgm.infer.batched import BatchMarginals, batched_marginals
 from pgm.infer.beam import BeamSearch
 from pgm.infer.candidates import Candidates, impossible_message, rank
 from pgm.infer.enumerate import Enumerate
@@ -49,7 +51,9 @@ from pgm.variables import Value
 
 __all__ = [
     "BACKENDS",
+    "Answer",
     "Backend",
+    "BatchMarginals",
     "BeamSearch",
     "Candidates",
     "Enumerate",
@@ -58,11 +62,13 @@ __all__ = [
     "Marginals",
     "PyroMAP",
     "Sampler",
+    "batched_marginals",
     "infer",
     "log_partition",
     "make_backend",
     "marginals",
     "search",
+    "solve",
 ]
 
 

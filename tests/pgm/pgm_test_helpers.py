@@ -6,9 +6,68 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgm import FactorGraph, evaluate
+from pgm import FactorGraph, NeuralFactor, TabularFactor, Variable, evaluate
 
-__all__ = ["assert_same_candidates", "brute_force_joint", "kbest_plan_of", "random_evidence"]
+__all__ = [
+    "KINDS",
+    "MAX_JOINT",
+    "assert_same_candidates",
+    "brute_force_joint",
+    "kbest_plan_of",
+    "random_context",
+    "random_evidence",
+    "random_graph",
+]
+
+KINDS = ("chain", "tree", "loopy")
+MAX_JOINT = 20_000
+
+
+def random_graph(seed: int, kind: str) -> FactorGraph:
+    """A random graph of ``kind`` with 3-7 variables, domains 2-6, tabular and neural factors.
+
+    The joint stays below ``MAX_JOINT`` states so that ``enumerate`` is quick.
+    """
+    rng = np.random.default_rng(seed)
+    while True:
+        n = int(rng.integers(3, 8))
+        sizes = [int(s) for s in rng.integers(2, 7, size=n)]
+        if int(np.prod(sizes)) <= MAX_JOINT:
+            break
+    variables = [Variable(f"x{i}", list(range(10, 10 + s))) for i, s in enumerate(sizes)]
+    scopes: list[list[int]] = []
+    if kind == "chain":
+        scopes = [[i, i - 1] for i in range(1, n)]
+    elif kind == "tree":
+        scopes = [[i, int(rng.integers(0, i))] for i in range(1, n)]
+    else:
+        scopes = [[i, int(rng.integers(0, i))] for i in range(1, n)]
+        for _ in range(int(rng.integers(1, 4))):
+            a, b = (int(v) for v in rng.choice(n, size=2, replace=False))
+            scopes.append([a, b])
+        if n >= 3:
+            scopes.append([int(v) for v in rng.choice(n, size=3, replace=False)])
+    for i in range(n):
+        if rng.random() < 0.6:
+            scopes.append([i])
+    factors = []
+    for j, scope in enumerate(scopes):
+        names = [f"x{i}" for i in scope]
+        if rng.random() < 0.35:
+            context = [c for c in ("E", "B") if rng.random() < 0.7]
+            hidden = [] if rng.random() < 0.5 else [int(rng.integers(2, 6))]
+            factors.append(
+                NeuralFactor(f"f{j}", names, context=context, hidden=hidden, seed=seed * 100 + j)
+            )
+        else:
+            table = rng.normal(scale=1.5, size=[sizes[i] for i in scope])
+            factors.append(TabularFactor(f"f{j}", names, table))
+    return FactorGraph(variables, factors, contexts=["E", "B"])
+
+
+def random_context(seed: int) -> dict[str, float]:
+    rng = np.random.default_rng(10_000 + seed)
+    return {"E": float(rng.uniform(0.0, 0.1)), "B": float(rng.uniform(-1.0, 1.0))}
 
 
 def brute_force_joint(tables) -> np.ndarray:

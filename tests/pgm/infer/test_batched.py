@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_context, random_graph
-from pgm_test_helpers import brute_force_joint, random_evidence
+from pgm_test_helpers import brute_force_joint, random_context, random_evidence, random_graph
 
 from pgm import ImpossibleEvidenceError, SpecError, evaluate, marginals
 from pgm.formats import load_network

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_context, random_graph
-from pgm_test_helpers import brute_force_joint, random_evidence
+from pgm_test_helpers import brute_force_joint, random_context, random_evidence, random_graph
 
 from pgm import SpecError, evaluate, infer
 from pgm.infer.loopy_bp import BPConvergenceWarning, LoopyBP, bp_marginals, loopy_bp

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import random_context, random_graph
-from pgm_test_helpers import brute_force_joint
+from pgm_test_helpers import brute_force_joint, random_context, random_graph
 
 from pgm import SpecError, evaluate
 from pgm.infer.budget import elimination_cost

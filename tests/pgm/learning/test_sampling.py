@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_graph
+from pgm_test_helpers import random_graph
 
 from pgm import SpecError, marginals
 from pgm.formats import load_network
