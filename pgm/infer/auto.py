@@ -4,11 +4,11 @@
 budget (the same cost checks as :func:`pgm.marginals`, :func:`pgm.log_partition` and the
 ``exact`` backend, done before anything is built) and otherwise loopy BP
 (:mod:`pgm.infer.loopy_bp`) together with a weighted mini-bucket bound
-(:mod:`pgm.infer.mini_bucket`, i-bound chosen to fit the budget). The answer says which
-method ran (``method``), whether it is exact (``exact``), BP's convergence report and,
-when approximate, the upper bound on log Z or on the MAP value. ``method`` may also be
-``"exact"`` (refused beyond the budget), ``"bp"`` or ``"wmb"`` (mini-bucket only: its
-bound, and for MAP its decoded assignment).
+(:mod:`pgm.infer.mini_bucket`, mini-buckets of at most ``bound_entries`` states). The
+answer says which method ran (``method``), whether it is exact (``exact``), BP's
+convergence report and, when approximate, the upper bound on log Z or on the MAP value.
+``method`` may also be ``"exact"`` (refused beyond the budget), ``"bp"`` or ``"wmb"``
+(mini-bucket only: its bound, and for MAP its decoded assignment).
 """
 
 from __future__ import annotations
@@ -33,9 +33,12 @@ from pgm.infer.sum_product import eliminate
 from pgm.tables import LogTables, evaluate
 from pgm.variables import Value
 
-__all__ = ["METHODS", "QUERIES", "Answer", "solve"]
+__all__ = ["BOUND_ENTRIES", "METHODS", "QUERIES", "Answer", "solve"]
 
 QUERIES = ("marginals", "pr", "map")
+BOUND_ENTRIES = 1 << 22
+"""States a mini-bucket table may have when the bound accompanies BP (32 MB of float64):
+the bound stays a small fraction of BP's cost; raise it for tighter bounds."""
 METHODS = ("auto", "exact", "bp", "wmb")
 
 
@@ -86,6 +89,7 @@ def solve(
     method: str = "auto",
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
     ibound: int | None = None,
+    bound_entries: int = BOUND_ENTRIES,
     damping: float = 0.5,
     max_iter: int = 500,
     tol: float = 1e-8,
@@ -93,9 +97,10 @@ def solve(
     """Marginals (``query="marginals"``), log Z (``"pr"``) or the MAP (``"map"``).
 
     With ``method="auto"``: exact within ``memory_budget`` bytes, else loopy BP plus the
-    weighted mini-bucket bound at the i-bound whose tables fit the budget (``ibound``
-    overrides it). A BP run that does not converge warns
-    (:class:`~pgm.infer.loopy_bp.BPConvergenceWarning`) and says so in ``stats["bp"]``.
+    weighted mini-bucket bound with mini-buckets of at most ``bound_entries`` states (and
+    within the budget; ``ibound`` limits their variables as well). A BP run that does not
+    converge warns (:class:`~pgm.infer.loopy_bp.BPConvergenceWarning`) and says so in
+    ``stats["bp"]``.
     """
     _check(query, method)
     observed = graph.evidence_indices(evidence)
@@ -116,7 +121,7 @@ def solve(
         tables,
         query,
         method,
-        memory_budget,
+        min(memory_budget // BYTES_PER_ENTRY, bound_entries),
         ibound,
         dict(damping=damping, max_iter=max_iter, tol=tol),
         evidence,
@@ -158,7 +163,7 @@ def _approximate(
     tables: LogTables,
     query: str,
     method: str,
-    budget: int,
+    entries: int,
     ibound: int | None,
     bp_options: dict,
     evidence,
@@ -173,9 +178,7 @@ def _approximate(
     stats: dict[str, Any] = {}
     bound = None
     if method != "bp":
-        bound = mini_bucket(
-            tables, order, kind=kind, ibound=ibound, max_entries=max(1, budget // BYTES_PER_ENTRY)
-        )
+        bound = mini_bucket(tables, order, kind=kind, ibound=ibound, max_entries=max(1, entries))
         stats.update(
             ibound=bound.ibound, wmb_splits=bound.splits, wmb_largest_table=bound.largest_table
         )
