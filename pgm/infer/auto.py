@@ -221,6 +221,8 @@ def _approximate(
     log_z = float(result.log_partition)
     if query == "pr":
         return Answer("pr", "bp", False, log_partition=log_z, upper_bound=upper, stats=stats)
+    if not np.isfinite(log_z):
+        raise ImpossibleEvidenceError("solve: loopy BP found the evidence impossible")
     probs = {}
     for v, var in enumerate(graph.variables):
         if v in tables.observed_set:

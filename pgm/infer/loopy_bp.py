@@ -13,7 +13,9 @@ damped geometrically, ``ν ← damping·ν_old + (1 − damping)·ν_new``, and 
 Hard zeros: a message's log-probabilities are floored at ``FLOOR`` (−1e5, whose exp is
 exactly 0 in float64) so that the leave-one-out subtraction never meets ``−inf − −inf``;
 the tables keep their ``−inf``. The floor is exact unless a table's entries span more
-than ≈ 1e5 nats.
+than ≈ 1e5 nats. When every state of a variable is zeroed by its messages (or a table
+is zero everywhere) the evidence is impossible: sum-product then reports log Z = −inf
+(``bp_marginals`` raises :class:`~pgm.errors.ImpossibleEvidenceError`).
 
 Before it starts, every table whose scope lies inside another table's scope is added
 into it (:func:`merge_subsumed`): the distribution is the same, and the short loops
@@ -271,11 +273,16 @@ def loopy_bp(
         if residual < tol:
             break
     converged = bool(residual < tol)
-    b = _normalise(_beliefs(s, nu, n), s.valid, kind)
+    raw = _beliefs(s, nu, n)
+    # every state of some variable got a hard zero from a message (or a table is zero
+    # everywhere): the evidence is impossible, which the floored messages would hide
+    zero = bool((np.where(s.valid, raw, -np.inf).max(axis=1) < FLOOR / 2).any())
+    zero = zero or any(not np.isfinite(np.max(t)) for t in tables.tables if np.size(t))
+    b = _normalise(raw, s.valid, kind)
     log_beliefs = np.where(s.valid, b, -np.inf)
     constant = sum(float(t) for a, t in zip(tables.axes, tables.tables) if not a)
     if kind == "sum":
-        log_z = constant + _bethe(tables, s, stacks, mu, log_beliefs)
+        log_z = -np.inf if zero else constant + _bethe(tables, s, stacks, mu, log_beliefs)
         assignment = None
     else:
         assignment = _icm(tables, np.argmax(log_beliefs, axis=1), icm_sweeps)

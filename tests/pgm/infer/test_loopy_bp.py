@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from pgm_test_helpers import brute_force_joint, random_context, random_evidence, random_graph
 
-from pgm import SpecError, evaluate, infer
+from pgm import ImpossibleEvidenceError, SpecError, evaluate, infer, solve
+from pgm.formats import load_network
 from pgm.infer.loopy_bp import BPConvergenceWarning, LoopyBP, bp_marginals, loopy_bp
 from pgm.tables import logsumexp
 
@@ -95,6 +96,15 @@ def test_hard_zeros_and_evidence_on_a_tree():
     assert result.log_partition == pytest.approx(log_z, abs=1e-7)
     p1 = np.exp(logsumexp(joint - log_z, axis=tuple(a for a in range(joint.ndim) if a != 1)))
     np.testing.assert_allclose(np.exp(result.log_beliefs[1, : tables.sizes[1]]), p1, atol=1e-7)
+
+
+def test_impossible_evidence_is_found_not_hidden_by_the_floor():
+    asia = load_network("asia")  # "either" is tub OR lung
+    for evidence in ({"tub": "yes", "either": "no"}, {"lung": "yes", "either": "no"}):
+        with pytest.raises(ImpossibleEvidenceError):
+            bp_marginals(asia, evidence=evidence)
+        assert solve(asia, evidence=evidence, query="pr", method="bp").log_partition == -np.inf
+    assert np.isfinite(bp_marginals(asia, evidence={"xray": "yes"}).log_partition)
 
 
 @pytest.mark.parametrize(
