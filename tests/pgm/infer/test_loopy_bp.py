@@ -118,3 +118,27 @@ def test_impossible_evidence_is_found_not_hidden_by_the_floor():
 def test_bad_options_are_named(options, match):
     with pytest.raises(SpecError, match=match):
         LoopyBP(**options)
+
+
+def test_the_fixed_point_on_alarm_is_pyagrums_loopy_belief_propagation():
+    gum = pytest.importorskip("pyagrum")
+    from pathlib import Path
+
+    import pgm
+
+    path = Path(pgm.__file__).parent / "data" / "alarm.bif"
+    bn = gum.loadBN(str(path))
+    alarm = load_network("alarm")
+    evidence = {"HR": "HIGH", "BP": "LOW"}
+    engine = gum.LoopyBeliefPropagation(bn)
+    engine.setEpsilon(1e-12)
+    engine.setMaxIter(10_000)
+    engine.setEvidence(evidence)
+    engine.makeInference()
+    ours = bp_marginals(alarm, evidence=evidence, tol=1e-12, max_iter=5000)
+    for name, p in ours.probs.items():
+        var = bn.variable(name)
+        labels = [var.label(i) for i in range(var.domainSize())]
+        theirs = [engine.posterior(name)[{name: label}] for label in labels]
+        mine = [p[alarm.variable(name).index(label)] for label in labels]
+        np.testing.assert_allclose(mine, theirs, atol=1e-6)
