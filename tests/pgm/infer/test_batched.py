@@ -94,3 +94,19 @@ def test_bad_evidence_names_the_row():
     with pytest.raises(SpecError, match="impossible must be one of"):
         batched_marginals(asia, [], impossible="skip")
     assert len(batched_marginals(asia, [])) == 0
+
+
+def test_the_log_space_pass_gives_the_same_answers():
+    graph, context = random_graph(8, "loopy"), random_context(8)
+    tables = evaluate(graph, context)
+    obs = evidence_matrix(graph, [random_evidence(graph, i, 1 + i % 2) for i in range(5)])
+    order = graph.elimination_order()
+    prob = batched_tables(tables, order, obs, factor_marginals=True)
+    log = batched_tables(tables, order, obs, factor_marginals=True, space="log")
+    np.testing.assert_allclose(prob.log_z, log.log_z, atol=1e-10)
+    for a, b in zip(prob.log_marginals, log.log_marginals):
+        np.testing.assert_allclose(np.exp(a), np.exp(b), atol=1e-12)
+    for a, b in zip(prob.log_factor_marginals, log.log_factor_marginals):
+        np.testing.assert_allclose(np.exp(a), np.exp(b), atol=1e-12)
+    with pytest.raises(SpecError, match="space must be one of"):
+        batched_tables(tables, order, obs, space="linear")
