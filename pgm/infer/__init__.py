@@ -20,6 +20,7 @@ graph) has probability zero.
 | `beam`      | BeamSearch   | approximate; exact at full width            |
 | `sample`    | Sampler      | samples exactly; top-k among distinct draws |
 | `pyro`      | PyroMAP      | exact MAP; 2..k from temperature-1 draws    |
+| `bp`        | LoopyBP      | approximate MAP (max-product); exact on trees |
 """
 
 from __future__ import annotations
@@ -35,10 +36,13 @@ import numpy as np
 from pgm.context import Context
 from pgm.errors import ImpossibleEvidenceError, MemoryBudgetError, SpecError
 from pgm.graph import FactorGraph
+from pgm.infer.auto import Answer, solve
+from pgm.infer.batched import BatchMarginals, batched_marginals
 from pgm.infer.beam import BeamSearch
 from pgm.infer.candidates import Candidates, impossible_message, rank
 from pgm.infer.enumerate import Enumerate
 from pgm.infer.exact import Exact
+from pgm.infer.loopy_bp import LoopyBP
 from pgm.infer.marginals import Marginals, log_partition, marginals
 from pgm.infer.pyro import PyroMAP
 from pgm.infer.sample import Sampler
@@ -47,19 +51,24 @@ from pgm.variables import Value
 
 __all__ = [
     "BACKENDS",
+    "Answer",
     "Backend",
+    "BatchMarginals",
     "BeamSearch",
     "Candidates",
     "Enumerate",
     "Exact",
+    "LoopyBP",
     "Marginals",
     "PyroMAP",
     "Sampler",
+    "batched_marginals",
     "infer",
     "log_partition",
     "make_backend",
     "marginals",
     "search",
+    "solve",
 ]
 
 
@@ -85,6 +94,7 @@ class Backend(Protocol):
 BACKENDS: Mapping[str, type[Backend]] = MappingProxyType(
     {
         "beam": BeamSearch,
+        "bp": LoopyBP,
         "enumerate": Enumerate,
         "exact": Exact,
         "pyro": PyroMAP,
