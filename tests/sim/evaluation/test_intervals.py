@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -20,21 +21,38 @@ def test_wilson_at_zero_and_all_successes_has_the_closed_form_bound():
         assert low == pytest.approx(n / (n + Z**2), rel=1e-12)
 
 
+def _wilson_decimal(k: int, n: int) -> tuple[Decimal, Decimal]:
+    """The Wilson bounds (k + z²/2 ∓ z·sqrt(k(n − k)/n + z²/4)) / (n + z²) in 40-digit
+    decimal arithmetic: an independent evaluation (another arrangement of the formula,
+    no floating point) of what ``wilson`` computes."""
+    with localcontext() as ctx:
+        ctx.prec = 40
+        z, k_, n_ = Decimal(repr(Z)), Decimal(k), Decimal(n)
+        root = (k_ * (n_ - k_) / n_ + z * z / 4).sqrt()
+        return (k_ + z * z / 2 - z * root) / (n_ + z * z), (k_ + z * z / 2 + z * root) / (
+            n_ + z * z
+        )
+
+
 @pytest.mark.parametrize(
     "k, n, low, high",
     [
-        (5, 10, 0.2365931, 0.7634069),  # symmetric: 0.5 ± z sqrt(n/4 + z²/4) / (n + z²)
-        (0, 10, 0.0, 0.2775328),
-        (9, 10, 0.5958500, 0.9821238),
-        (17, 20, 0.6395811, 0.9476306),  # by hand: 0.793606 ± 0.154025
-        (1, 3, 0.0614919, 0.7923403),
+        (5, 10, "0.2365930905125640", "0.7634069094874360"),
+        (0, 10, "0", "0.2775327998628892"),
+        (9, 10, "0.5958499732047615", "0.9821237869049271"),
+        (17, 20, "0.6395811352592431", "0.9476312541037834"),  # 0.9476306 was 6.5e-7 off
+        (1, 3, "0.06149194472039624", "0.7923403991979522"),
     ],
 )
 def test_wilson_matches_known_counts(k, n, low, high):
+    # the table is _wilson_decimal's output rounded to 16 digits, checked against it
+    exact_low, exact_high = _wilson_decimal(k, n)
+    assert abs(exact_low - Decimal(low)) < Decimal("1e-16")
+    assert abs(exact_high - Decimal(high)) < Decimal("1e-16")
     interval = wilson(k, n)
     assert interval.estimate == pytest.approx(k / n)
-    assert interval.low == pytest.approx(low, abs=1e-6)
-    assert interval.high == pytest.approx(high, abs=1e-6)
+    assert interval.low == pytest.approx(float(exact_low), rel=1e-12, abs=1e-15)
+    assert interval.high == pytest.approx(float(exact_high), rel=1e-12)
 
 
 def test_wilson_symmetric_case_is_the_closed_form():
