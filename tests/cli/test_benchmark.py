@@ -135,7 +135,11 @@ def test_benchmark_rows_pool_paths_with_wilson_and_bootstrap_intervals():
     assert flat["episodes"] == 2
     assert (flat["success_rate"], flat["success_low"], flat["success_high"]) == wilson(1, 2)
     assert flat["crosstrack_mean_m"] == pytest.approx(0.2)
-    assert flat["crosstrack_mean_m_low"] <= 0.2 <= flat["crosstrack_mean_m_high"]
+    # the percentile bootstrap of two values: resampled means are 0.1, 0.2 or 0.3 with
+    # probabilities 1/4, 1/2, 1/4, so its 2.5 % and 97.5 % quantiles are the two values
+    # (a cell that pooled one path only would give [0.1, 0.1] or [0.3, 0.3])
+    assert flat["crosstrack_mean_m_low"] == pytest.approx(0.1)
+    assert flat["crosstrack_mean_m_high"] == pytest.approx(0.3)
     assert flat["E_error_median_m"] == pytest.approx(0.01)
     assert flat["time_to_goal_s_n"] == 1  # only the success has a time to goal
     # cost of transport from energy and the walked distance (3 m)
