@@ -8,6 +8,8 @@ this is the literal "first time it holds", which for d = 8 often catches a passi
 zero of the phase error, see docs/cpg.md). Candidates with no T_P <= horizon get
 ``inf``, as do candidates that diverge (NaN, blow-up).
 
+The stable-state test and the float64 reference integrator live in :mod:`cpg.stability`,
+the registry of integrators in :mod:`cpg.integrators` (both re-exported here).
 Backends, chosen by name: ``numpy`` (float64 reference, both formulations), ``numba``
 (float32 SIMD kernel over candidates, proposed only, see :mod:`cpg.fast`) and ``numba64``
 (float64 compiled, one candidate at a time, both formulations, see :mod:`cpg.stepper`);
@@ -17,19 +19,13 @@ Backends, chosen by name: ``numpy`` (float64 reference, both formulations), ``nu
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from types import MappingProxyType
 
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
-from cpg.dynamics import (
-    OscillatorBatch,
-    broadcast_state,
-    diverged_rows,
-    phase_errors,
-    step,
-)
+from cpg.dynamics import OscillatorBatch, broadcast_state
+from cpg.integrators import CONVERGENCE_INTEGRATORS
+from cpg.stability import stability_steps, stable_mask
 
 __all__ = [
     "CONVERGENCE_INTEGRATORS",
@@ -42,90 +38,12 @@ __all__ = [
 ]
 
 
-def stable_mask(z: np.ndarray, batch: OscillatorBatch, config: CPGConfig) -> np.ndarray:
-    """(N,) bool: the stable-state test for states z (N, 6, 2); False for NaN rows."""
-    a, b, d = batch.a, batch.b, batch.d
-    with np.errstate(all="ignore"):
-        h = np.abs(z[..., 0] / a) ** d + np.abs(z[..., 1] / b) ** d
-        on_cycle = np.abs(1.0 - h) <= config.eps_h
-        locked = np.abs(phase_errors(z, batch)) <= config.eps_theta
-    return np.all(on_cycle & locked, axis=1)
-
-
 def is_stable(state: np.ndarray, params, config: CPGConfig = CPGConfig()) -> bool:  # noqa: B008
     """The stable-state test for one (6, 2) state under one parameter set."""
     batch = OscillatorBatch.from_params(params, config)
     if len(batch) != 1:
         raise ValueError(f"params must be one parameter set, got {len(batch)}")
     return bool(stable_mask(broadcast_state(state, 1), batch, config)[0])
-
-
-def _numpy_convergence_times(
-    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
-) -> np.ndarray:
-    horizon_steps, dwell_steps = stability_steps(config)
-    n = len(batch)
-    t_p = np.full(n, np.inf)
-    entry = np.full(n, -1)  # step at which the current stable streak began, -1 = none
-    active = np.ones(n, dtype=bool)
-    with np.errstate(all="ignore"):
-        for s in range(horizon_steps + dwell_steps + 1):
-            idx = np.flatnonzero(active)
-            sub = _rows(batch, idx)
-            z_active = z[idx]
-            dead = diverged_rows(z_active, sub)
-            stable = stable_mask(z_active, sub, config) & ~dead
-            starts = stable & (entry[idx] < 0)
-            entry[idx[starts]] = s
-            entry[idx[~stable]] = -1
-            confirmed = stable & (s - entry[idx] >= dwell_steps)
-            t_p[idx[confirmed]] = entry[idx[confirmed]] * config.dt_s
-            finished = dead | confirmed | (~stable & (s >= horizon_steps))
-            active[idx[finished]] = False
-            if not active.any():
-                break
-            keep = ~finished
-            z[idx[keep]] = step(z_active[keep], _rows(sub, keep), formulation, config, config.dt_s)
-    return t_p
-
-
-def _rows(batch: OscillatorBatch, mask: np.ndarray) -> OscillatorBatch:
-    """The candidates of ``batch`` selected by a boolean mask or index array."""
-    return OscillatorBatch(
-        a=batch.a[mask], b=batch.b[mask], d=batch.d[mask], k=batch.k[mask], omega=batch.omega[mask]
-    )
-
-
-def stability_steps(config: CPGConfig) -> tuple[int, int]:
-    """(horizon, dwell) in steps: a stable streak starts by the first, lasts the second."""
-    return int(round(config.horizon_s / config.dt_s)), int(round(config.dwell_s / config.dt_s))
-
-
-def _numba_convergence_times(
-    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
-) -> np.ndarray:
-    from cpg.fast import fast_convergence_times
-
-    return fast_convergence_times(z, batch, formulation, config)
-
-
-def _numba64_convergence_times(
-    z: np.ndarray, batch: OscillatorBatch, formulation: str, config: CPGConfig
-) -> np.ndarray:
-    from cpg.stepper import compiled_convergence_times
-
-    return compiled_convergence_times(z, batch, formulation, config)
-
-
-#: the T_P integrators, by the name ``convergence_times(backend=...)`` takes (not the pgm
-#: inference registry ``pgm.BACKENDS``): ``(z (N,6,2), batch, formulation, config) -> (N,)``.
-CONVERGENCE_INTEGRATORS: Mapping[str, Callable[..., np.ndarray]] = MappingProxyType(
-    {
-        "numpy": _numpy_convergence_times,
-        "numba": _numba_convergence_times,
-        "numba64": _numba64_convergence_times,
-    }
-)
 
 
 def convergence_times(

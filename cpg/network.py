@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
-from cpg.convergence import stable_mask
+from cpg.stability import stable_mask
 from cpg.dynamics import OscillatorBatch, broadcast_state
 from cpg.geometry import phase, point_at_uniform_phase
 from cpg.params import GaitParams

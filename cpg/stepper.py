@@ -21,6 +21,7 @@ from numba import njit
 from cpg.config import CPGConfig
 from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD, OscillatorBatch
 from cpg.geometry import uniform_phase_table
+from cpg.stability import stability_steps
 
 __all__ = ["advance_network", "compiled_convergence_times", "phase_tables"]
 
@@ -239,8 +240,6 @@ def compiled_convergence_times(
     One candidate after the other (no SIMD): meant for small batches and for the legacy
     formulation, where it replaces the numpy reference's per-step Python overhead.
     """
-    from cpg.convergence import stability_steps
-
     n_horizon, n_dwell = stability_steps(config)
     steps_out = np.full(len(batch), -1.0)
     _convergence_times(
