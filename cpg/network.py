@@ -7,10 +7,10 @@ import math
 import numpy as np
 
 from cpg.config import CPGConfig, check_formulation
-from cpg.stability import stable_mask
 from cpg.dynamics import OscillatorBatch, broadcast_state
 from cpg.geometry import phase, point_at_uniform_phase
 from cpg.params import GaitParams
+from cpg.stability import stable_mask
 from cpg.stepper import advance_network
 
 __all__ = ["CPG", "CPGDivergenceError"]
