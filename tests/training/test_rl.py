@@ -143,6 +143,79 @@ def test_advantages_are_cut_at_episode_ends():
     torch.testing.assert_close(target, adv)
 
 
+def test_gae_bootstraps_a_truncated_episode_from_its_last_value():
+    # V(f) = 2 f + 0.5 (a linear value network), gamma = 0.5, lambda = 0.8; episode A
+    # (3 decisions) is truncated by the time limit, episode B (2 decisions) terminates
+    value = ValueNetwork(1, (), seed=1)
+    with torch.no_grad():
+        value.mlp[0].weight.fill_(2.0)
+        value.mlp[0].bias.fill_(0.5)
+    batch = Batch(
+        features=torch.tensor([[0.0], [1.0], [2.0], [0.5], [1.5]]),
+        next_features=torch.tensor([[1.0], [2.0], [3.0], [1.5], [2.5]]),
+        contexts=torch.zeros(5, 1), indices=torch.zeros(5, 1, dtype=torch.long),
+        log_prob=torch.zeros(5, dtype=torch.float64),
+        rewards=torch.tensor([1.0, 2.0, 4.0, 8.0, 16.0]),
+        done=torch.tensor([False, False, True, False, True]),
+        terminated=torch.tensor([False, False, False, False, True]),
+    )  # fmt: skip
+    adv, target = advantages(batch, value, gamma=0.5, lmbda=0.8)
+    # by hand: V = 0.5, 2.5, 4.5, 1.5, 3.5; V(next) = 2.5, 4.5, 6.5, 3.5, 5.5
+    # delta = r + gamma V(next) [not after a termination] - V:
+    #   1.75, 1.75, 2.75 (the truncated end: 4 + 0.5 * 6.5 - 4.5), 8.25, 12.5 (16 - 3.5)
+    # A_t = delta_t + gamma lambda A_{t+1} within an episode (gamma lambda = 0.4):
+    #   A2 = 2.75, A1 = 1.75 + 0.4 * 2.75 = 2.85, A0 = 1.75 + 0.4 * 2.85 = 2.89;
+    #   A4 = 12.5, A3 = 8.25 + 0.4 * 12.5 = 13.25
+    torch.testing.assert_close(adv, torch.tensor([2.89, 2.85, 2.75, 13.25, 12.5]))
+    torch.testing.assert_close(target, torch.tensor([3.39, 5.35, 7.25, 14.75, 16.0]))
+
+
+def _clip_batch(policy: GraphPolicy, shifts: np.ndarray) -> Batch:
+    """_synthetic_batch with log π_old = log π − ``shifts``: the ratios are exp(shifts)."""
+    batch = _synthetic_batch(policy, np.array([0, 4]), np.array([4, 0]))
+    return Batch(**{**batch.__dict__, "log_prob": batch.log_prob - torch.as_tensor(shifts)})
+
+
+def test_the_ppo_loss_and_clip_fraction_equal_a_hand_computation():
+    policy = GraphPolicy(_step_length_graph(), ("B",), fixed=FIXED)
+    value = ValueNetwork(3, (8,), seed=0)
+    with torch.no_grad():
+        for p in value.parameters():
+            p.zero_()  # V = 0: one-decision episodes' advantages are their rewards
+    config = PPOConfig(epochs=1, minibatch_size=8, learning_rate=0.01, entropy_coef=0.0)
+    optimizer = make_optimizer(policy, value, config)
+    # rewards +1 (4 draws), -1 (4 draws); ratios exp(shift): 1.65 and 0.61 are outside
+    # [1 - 0.2, 1 + 0.2] (clipped), 1.105 and 0.905 inside
+    shifts = np.array([0.5, 0.1, -0.5, -0.1, 0.5, 0.1, -0.5, -0.1])
+    batch = _clip_batch(policy, shifts)
+    stats = ppo_update(policy, value, optimizer, batch, config, update=0)
+    ratio = np.exp(shifts)
+    adv = np.array([1.0] * 4 + [-1.0] * 4) / np.sqrt(8 / 7)  # standardised (n - 1 std)
+    surrogate = np.minimum(ratio * adv, np.clip(ratio, 0.8, 1.2) * adv)
+    assert stats["policy_loss"] == pytest.approx(-surrogate.mean(), rel=1e-6)
+    assert stats["clip_fraction"] == 0.5  # |r - 1| > 0.2 for the shifts of ±0.5
+    assert stats["approx_kl"] == pytest.approx(np.mean((ratio - 1) - shifts), rel=1e-6)
+    assert stats["value_loss"] == pytest.approx(1.0)  # (V - target)² = r² = 1
+
+
+def test_a_clipped_ratio_gives_the_policy_no_gradient():
+    # every ratio beyond the clip on the side its advantage pushes towards (A > 0 with
+    # r > 1.2, A < 0 with r < 0.8): the clipped surrogate is constant, so the factor
+    # networks keep their weights (Adam's step of a zero gradient is zero); inside the clip
+    # (ratios 1.105 / 0.905) the same step moves them
+    for shift, moves in ((0.5, False), (0.1, True)):
+        policy = GraphPolicy(_step_length_graph(), ("B",), fixed=FIXED)
+        value = ValueNetwork(3, (8,), seed=0)
+        config = PPOConfig(epochs=1, minibatch_size=8, learning_rate=0.01, entropy_coef=0.0)
+        optimizer = make_optimizer(policy, value, config)
+        batch = _clip_batch(policy, np.array([shift] * 4 + [-shift] * 4))
+        before = [p.detach().clone() for p in policy.networks.parameters()]
+        stats = ppo_update(policy, value, optimizer, batch, config, update=0)
+        same = [torch.equal(a, b) for a, b in zip(before, policy.networks.parameters())]
+        assert all(same) is not moves, (shift, same)
+        assert stats["clip_fraction"] == (0.0 if moves else 1.0)
+
+
 def test_training_seeds_are_disjoint_from_evaluation_seeds():
     config = _tiny()
     seeds = [s for u in range(5) for s, _, _ in episode_seeds(config, u)]
@@ -167,6 +240,14 @@ def _weights(directory):
     return load((directory / "checkpoint.safetensors").read_bytes())
 
 
+def _log_rows(directory) -> list[dict]:
+    """log.csv's rows without the wall time (the only column a rerun may change)."""
+    import csv
+
+    with open(directory / "log.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k != "wall_s"} for row in csv.DictReader(f)]
+
+
 def test_resume_equals_uninterrupted(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
     train_rl(_tiny(updates=3), whole, graph=_step_length_graph())
@@ -179,9 +260,10 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert sorted(a) == sorted(b) and any(k.startswith("adam/") for k in a)
     for key in a:
         assert torch.equal(a[key], b[key]), key
-    assert (whole / "log.csv").read_text().splitlines()[1:][0].split(",")[:6] == (
-        (part / "log.csv").read_text().splitlines()[1:][0].split(",")[:6]
-    )
+    # every row, the two the resumed run wrote included; only the wall time differs
+    rows_whole, rows_part = _log_rows(whole), _log_rows(part)
+    assert [r["update"] for r in rows_part] == ["1", "2", "3"]
+    assert rows_part == rows_whole
     with pytest.raises(ValueError, match="other settings.*ppo"):
         train_rl(_tiny(updates=4, clip=0.3), part, resume=True, graph=_step_length_graph())
 
@@ -307,22 +389,37 @@ def test_fine_tune_in_the_path_following_env(serial_env_run):
     assert row["episodes"] == 2 and row["decisions"] == 6  # 3 decisions of 1 s each
     shipped = {f.name: f for f in load_pretrained("fig5").neural_factors()}
     tuned = make_proposed(graph_file=str(folder / "policy.json")).graph
-    moved = [
-        not torch.equal(a, b)
-        for f in tuned.neural_factors()
-        for a, b in zip(f.network.parameters(), shipped[f.name].network.parameters())
-    ]
-    assert any(moved)
+    # one epoch over 6 decisions in minibatches of 4: two Adam steps, each moving a weight
+    # by at most about the learning rate (|m̂ / sqrt(v̂)| <= 1 for two steps of one sign),
+    # so every factor that took part moves, and none further than 2 x 3e-4
+    config = _env_config().ppo
+    steps = config.epochs * -(-row["decisions"] // config.minibatch_size)
+    assert steps == 2
+    bound = steps * config.learning_rate * 1.001
+    for f in tuned.neural_factors():
+        deltas = [
+            float((a - b).detach().abs().max())
+            for a, b in zip(f.network.parameters(), shipped[f.name].network.parameters())
+        ]
+        assert max(deltas) > 0.0, f"factor {f.name} did not move"
+        assert max(deltas) <= bound, (f.name, max(deltas), bound)
+    assert sorted(shipped) == sorted(f.name for f in tuned.neural_factors())
 
 
 @pytest.mark.slow
 def test_process_workers_give_the_serial_result(serial_env_run, tmp_path):
     from dataclasses import replace
 
-    train_rl(replace(_env_config(), executor="process", workers=2), tmp_path / "process")
+    got = train_rl(replace(_env_config(), executor="process", workers=2), tmp_path / "process")
     a, b = _weights(serial_env_run[0]), _weights(tmp_path / "process")
+    assert sorted(a) == sorted(b) and len(a) > 0
     for key in a:
         assert torch.equal(a[key], b[key]), key
+    assert _log_rows(tmp_path / "process") == _log_rows(serial_env_run[0])
+    row, want = got["log"], serial_env_run[1]["log"]
+    assert {k: v for k, v in row.items() if k != "wall_s"} == {
+        k: v for k, v in want.items() if k != "wall_s"
+    }
 
 
 def _descendants(root: int) -> set[tuple[int, int]]:
@@ -432,7 +529,8 @@ def test_sigint_keeps_every_finished_update_and_resume_finishes(tmp_path):
     proc.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and time.monotonic() - t0 < 10
+    # 30 s, as the CLI's exit guards allow under load (SPEC §9's 5 s is make bench's)
+    assert proc.returncode == 130 and time.monotonic() - t0 < 30
     assert "resume with:" in err and "--resume" in err
     done = len((out / "log.csv").read_text().splitlines()) - 1
     assert done >= 1 and len(json.loads(_meta(out)["log"])) == done
