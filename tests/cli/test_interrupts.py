@@ -41,8 +41,16 @@ def test_after_acknowledge_further_signals_are_ignored_during_clean_up():
         with pytest.raises(Interrupted):
             _wait_for_interrupt()
         signals.acknowledge()
-        _signal_soon(signal.SIGINT, 0.01).join()
-        time.sleep(0.3)  # neither this signal nor a retry raises
+        assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # the retries stopped
+        raised = []
+        try:
+            _signal_soon(signal.SIGINT, 0.01).join()
+            time.sleep(0.3)  # longer than retry_s (0.25 s): a retry would have fired
+        except Interrupted as exc:
+            raised.append(exc)
+        assert raised == []  # neither this signal nor a retry raised
+        assert signal.getsignal(signal.SIGINT) == signals._handle  # ours saw it, not Python's
+        assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # and armed no retry
 
 
 def test_retries_and_further_signals_wait_while_the_interrupt_is_handled():

@@ -54,9 +54,8 @@ def test_process_executor_gives_identical_results(serial_results):
 
 
 @pytest.mark.slow
-def test_a_recycled_pool_gives_identical_results(serial_results):
+def test_a_recycled_pool_gives_identical_results(serial_results, children_left):
     # runs_per_worker bounds PyBullet's per-run leak; a fresh pool per call changes nothing
-    import multiprocessing
 
     with Runner("process", workers=1, runs_per_worker=1) as runner:
         first = runner.map(_configs()[:2])
@@ -64,7 +63,7 @@ def test_a_recycled_pool_gives_identical_results(serial_results):
         second = runner.map(_configs()[2:])
         assert runner._pool is not pool  # replaced between the calls
         _assert_same(first + second, serial_results)
-    assert multiprocessing.active_children() == []
+    assert children_left() == []  # the pools were closed (after their bookkeeping)
 
 
 @pytest.mark.slow
