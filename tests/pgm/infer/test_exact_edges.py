@@ -72,7 +72,15 @@ def test_stats_report_the_elimination_order_and_the_peak_array():
     order = [graph.variables[i].name for i in graph.elimination_order()]
     assert result.stats["elimination_order"] == order
     assert sorted(order) == ["c", "l0", "l1", "l2"]
-    assert isinstance(result.stats["largest_table"], int) and result.stats["largest_table"] >= 12
+    assert order == ["l0", "l1", "c", "l2"]  # min-fill's ties: declaration order
+    # by hand: l0 and l1 each leave a 4-list over c (3 x 4 entries, as their 3 x 4
+    # tables); c's bucket spans (c, l2), 3 x 4 states: the two lists are merged over c
+    # (8 pairs (i+1)(j+1) <= 4 per state, 24 entries) and cut to 4, then added to the
+    # (c, l2) table: 12 states x a 4-list = 48 entries, the largest array of the search
+    # (untruncated merges would give 12 x 8 = 96; k-lists kept over the leaves' values,
+    # 12 x 16 = 192)
+    assert result.stats["largest_table"] == 48
+    assert infer(graph, None, 1, "exact").stats["largest_table"] == 12  # the tables alone
 
 
 def test_disconnected_components_are_combined_and_truncated_to_k():

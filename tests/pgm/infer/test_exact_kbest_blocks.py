@@ -159,6 +159,10 @@ def test_running_out_of_memory_within_the_budget_is_a_budget_error(k):
         infer(graph, None, k, "exact", memory_budget=2**62)
     assert str(e.value).startswith("backend 'exact': elimination at induced width 14 ")
     assert (e.value.induced_width, e.value.budget) == (14, 2**62)
+    # by hand: the first bucket's output, 16**14 separator states x a k-list, float64
+    # scores plus at least one byte of back-pointer per entry
+    assert e.value.entries == 16**14 * k
+    assert e.value.bytes_needed >= 9 * e.value.entries
     assert (e.value.entries, e.value.bytes_needed) == (plan.largest_table, plan.peak_bytes)
 
 
@@ -193,7 +197,15 @@ _PLAN_STATS = ("elimination_order", "induced_width", "largest_table", "peak_byte
 def test_stats_are_the_plans_and_follow_the_evidence_pattern():
     graph = _chain(5, 3, seed=18)
     names = [v.name for v in graph.variables]
+    # the largest array by hand: the 3 x 3 tables (k = 1, or x2 observed: each bucket's
+    # clique is one table, its 3-list message 3 x 3); without evidence at k = 3, x1's
+    # bucket adds x0's 3-list over x1 to the (x1, x2) table: 9 states x 3 = 27 entries
+    by_hand = {(1, None): 9, (3, "x2"): 9, (3, None): 27, (1, "x0,x4"): 9}
     for k, evidence in ((1, None), (3, {"x2": 1}), (3, None), (1, {"x0": 0, "x4": 2})):
+        assert (
+            infer(graph, None, k, "exact", evidence=evidence).stats["largest_table"]
+            == (by_hand[k, ",".join(evidence) if evidence else None])
+        )
         tables, plan = kbest_plan_of(graph, k, evidence)
         got = infer(graph, None, k, "exact", evidence=evidence)
         assert_same_candidates(got, infer(graph, None, k, "enumerate", evidence=evidence))
