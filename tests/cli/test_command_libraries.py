@@ -3,6 +3,7 @@ called from Python (gaitgraph.backend_comparison, gaitgraph.rl_config)."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import pytest
@@ -31,12 +32,17 @@ def test_compare_with_exact_measures_the_narrow_beams_regret():
 
     graph = graph_from_spec(TRAP)
     backends = [("beam", {"width": 1}), ("enumerate", {})]
+    compare_with_exact(graph, backends, [{}, {}, {}], top_k=1)  # warm: imports, plans
+    started = time.perf_counter()
     rows = compare_with_exact(graph, backends, [{}, {}, {}], top_k=1)
+    wall_ms = (time.perf_counter() - started) * 1e3
     beam, enumerate_ = rows
     assert beam["backend"] == "beam" and beam["options"] == {"width": 1}
     assert beam["top1_agreement"] == 0.0 and beam["top1_regret"] == pytest.approx(4.0)
     assert enumerate_["top1_agreement"] == 1.0 and enumerate_["top1_regret"] == 0.0
-    assert enumerate_["fallbacks"] == 0 and enumerate_["median_ms"] > 0.0
+    assert enumerate_["fallbacks"] == 0
+    # medians of per-context times in ms: positive, and within the whole call's time
+    assert 0.0 < enumerate_["median_ms"] < wall_ms and 0.0 < beam["median_ms"] < wall_ms
 
 
 def test_random_contexts_are_seeded_and_inside_their_ranges():

@@ -52,7 +52,11 @@ def test_run_evaluation_returns_what_it_wrote(reference):
     _, out, result = reference
     assert result.episodes == 4 and result.failed == 0 and result.out == out
     assert [(c["terrain"], c["episodes"]) for c in result.cells] == [("flat", 2), ("nonflat", 2)]
-    assert all(0.0 <= c["success_rate"] <= 1.0 for c in result.cells)
+    # each cell's rate is its episodes' successes recomputed from the raw records
+    records = _records(out)
+    for cell in result.cells:
+        mine = [r for r in records if r["terrain"] == cell["terrain"]]
+        assert cell["success_rate"] == sum(r["success"] for r in mine) / len(mine)
     assert json.loads((out / "cells.json").read_text()) == json.loads(json.dumps(result.summary()))
     assert (out / "table1.md").is_file() and (out / "paths_flat.png").is_file()
     assert len((out / "episodes.jsonl").read_text().splitlines()) == 4

@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -78,13 +79,16 @@ def models_present() -> bool:
 @pytest.mark.parametrize("backend", ["enumerate", "exact", "beam", "sample", "pyro"])
 def test_infer_on_a_table_spec(tmp_path, capsys, backend):
     path = _write(tmp_path, TABLE_SPEC)
-    code, out, _ = run(
-        ["infer", "--graph", str(path), "--backend", backend, "--top-k", "2", "--json"], capsys
-    )
+    argv = ["infer", "--graph", str(path), "--backend", backend, "--top-k", "2", "--json"]
+    run(argv, capsys)  # once for the imports: the timed call below is a warm one
+    started = time.perf_counter()
+    code, out, _ = run(argv, capsys)
+    wall_ms = (time.perf_counter() - started) * 1e3
     assert code == 0
     result = json.loads(out)
     assert set(result) == {"backend", "candidates", "elapsed_ms"}
-    assert result["backend"] == backend and result["elapsed_ms"] > 0
+    # the inference's own time, in ms: positive and within the whole command's
+    assert result["backend"] == backend and 0 < result["elapsed_ms"] < wall_ms
     best = result["candidates"][0]
     assert best["assignment"] == {"a": 2, "b": 10}
     assert best["log_potential"] == pytest.approx(2.5)
@@ -152,9 +156,8 @@ def test_infer_kent2021_has_no_d(capsys):
     }
 
 
-def test_preset_with_explicit_weights(tmp_path, capsys, models_present):
-    if models_present:
-        pytest.skip("a trained fig5 spec ships; this covers the untrained preset path")
+def test_preset_with_explicit_weights(tmp_path, capsys):
+    # --weights replaces the preset's weights (the shipped trained ones in a checkout)
     from cpg import DEFAULT_DOMAINS
     from pgm import fig5_graph
     from pgm.spec import save_weights
@@ -169,6 +172,10 @@ def test_preset_with_explicit_weights(tmp_path, capsys, models_present):
     want = infer(graph, {"E": 0.02, "B": 0.1}, 2)
     got = [c["log_potential"] for c in json.loads(out)["candidates"]]
     np.testing.assert_allclose(got, want.log_potentials)
+    code, out, _ = run([*args, "--json"], capsys)  # the same query on the preset's weights
+    assert code == 0
+    preset = [c["log_potential"] for c in json.loads(out)["candidates"]]
+    assert not np.allclose(preset, want.log_potentials)  # so the file's weights were used
 
 
 def test_missing_context_exits_2(capsys):

@@ -11,6 +11,7 @@ of positive probability have ``a = 1``; the MAP is ``a = 1, b = 0`` (total 0.0 w
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import torch
@@ -92,10 +93,12 @@ def test_infer_table_output_notes_the_fallback(tmp_path, cli_main):
 
 def test_compare_backends_does_not_credit_a_fallback_to_the_beam(tmp_path, cli_main):
     path = _dead_end_graph(tmp_path)
-    code, out, _ = cli_main(
-        "compare-backends", "--graph", str(path), "--backends", "beam,enumerate",
-        "--contexts", "3", "--top-k", "1", "--option", "beam.width=1", "--json",
-    )  # fmt: skip
+    args = ("compare-backends", "--graph", str(path), "--backends", "beam,enumerate",
+            "--contexts", "3", "--top-k", "1", "--option", "beam.width=1", "--json")  # fmt: skip
+    cli_main(*args)  # once for the imports: the timed call below is a warm one
+    started = time.perf_counter()
+    code, out, _ = cli_main(*args)
+    wall_ms = (time.perf_counter() - started) * 1e3
     assert code == 0
     rows = {r["backend"]: r for r in json.loads(out)["backends"]}
     beam, enum = rows["beam"], rows["enumerate"]
@@ -103,7 +106,8 @@ def test_compare_backends_does_not_credit_a_fallback_to_the_beam(tmp_path, cli_m
     assert beam["fallbacks"] == 3
     for key in ("top1_agreement", "topk_overlap", "top1_regret", "top1_regret_max"):
         assert beam[key] is None
-    assert beam["median_ms"] > 0.0
+    # the fallback's time still counts as the beam's (ms, within the whole command's)
+    assert 0.0 < beam["median_ms"] < wall_ms and 0.0 < enum["median_ms"] < wall_ms
     assert enum["fallbacks"] == 0 and enum["top1_agreement"] == 1.0 and enum["top1_regret"] == 0.0
     code, out, _ = cli_main(
         "compare-backends", "--graph", str(path), "--backends", "beam,enumerate",

@@ -8,19 +8,39 @@ import torch
 from scipy.stats import chisquare
 
 from pgm import FactorGraph, NeuralFactor, SpecError, TabularFactor, Variable, infer
-from pgm.differentiable import GraphDistribution, as_generator, factor_tables
+from pgm.differentiable import GraphDistribution, as_generator
 from pgm.tables import evaluate, expand
 
 
 def _torch_joint(graph: FactorGraph, context: dict) -> torch.Tensor:
-    """Σ_f φ_f over the whole joint, ``(B, *sizes)``, in torch (gradients kept): the oracle."""
-    tables, size = factor_tables(graph, context)
-    everything = tuple(range(len(graph.sizes)))
-    joint = torch.zeros(size, *graph.sizes, dtype=torch.float64)
-    for axes, t in tables:
-        lead = dict(zip(axes, t.shape[1:]))
-        joint = joint + t.reshape(size, *[lead.get(a, 1) for a in everything])
-    return joint
+    """Σ_f φ_f over the whole joint, ``(B, *sizes)``, in torch (gradients kept): the oracle.
+
+    Built from each factor's own parts, not from :mod:`pgm.differentiable`: a table is
+    indexed at every joint state; a network is run on every joint state's inputs (its
+    context values, then the one-hot of its other scope variables in scope order, as
+    :class:`NeuralFactor` documents) and its own variable's entry is taken.
+    """
+    sizes = graph.sizes
+    states = np.indices(sizes).reshape(len(sizes), -1).T  # (J, n) every joint state
+    size = len(next(iter(context.values()))) if context else 1
+    rows = [torch.zeros(len(states), dtype=torch.float64) for _ in range(size)]
+    for f in graph.factors:
+        x = states[:, list(graph.scope_axes(f))]  # (J, m) the scope's value indices
+        if isinstance(f, TabularFactor):
+            table = torch.tensor(np.array(f.log_potential), dtype=torch.float64)  # a copy
+            picked = table[tuple(torch.as_tensor(x[:, j]) for j in range(x.shape[1]))]
+            rows = [r + picked for r in rows]
+            continue
+        others = [np.eye(graph.sizes[a], dtype=np.float32)[x[:, j]]
+                  for j, a in enumerate(graph.scope_axes(f)) if j > 0]  # fmt: skip
+        onehot = torch.as_tensor(np.concatenate(others, axis=1) if others
+                                 else np.zeros((len(x), 0), np.float32))  # fmt: skip
+        own = torch.as_tensor(x[:, :1])
+        for b in range(size):
+            values = [float(context[c][b]) for c in f.context]
+            ctx = torch.tensor(values, dtype=torch.float32).expand(len(x), len(values))
+            rows[b] = rows[b] + f.network(ctx, onehot).gather(1, own)[:, 0].double()
+    return torch.stack(rows).reshape(size, *sizes)
 
 
 def _batch(context: dict, other: dict) -> dict:
@@ -46,17 +66,19 @@ def test_log_prob_entropy_and_gradient_equal_brute_force(graph_case):
     joint = _torch_joint(graph, ctx)
     flat = joint.reshape(2, -1)
     log_z = torch.logsumexp(flat, dim=1)
-    torch.testing.assert_close(dist.log_partition(), log_z, atol=1e-9, rtol=0)
+    # the networks run in float32: run per joint state here and per table row in the
+    # code, their log-potentials agree to float32 rounding (measured: 3.7e-8 nats at most on log Z)
+    torch.testing.assert_close(dist.log_partition(), log_z, atol=1e-6, rtol=0)
     p = torch.softmax(flat, dim=1)
     torch.testing.assert_close(
-        dist.entropy(), -(p * torch.log_softmax(flat, dim=1)).sum(1), atol=1e-8, rtol=0
+        dist.entropy(), -(p * torch.log_softmax(flat, dim=1)).sum(1), atol=1e-6, rtol=0
     )
     rng = np.random.default_rng(seed)
     x = torch.as_tensor(np.stack([rng.integers(0, s, size=2) for s in graph.sizes], axis=1))
     flat_index = [int(np.ravel_multi_index(tuple(row), graph.sizes)) for row in x.numpy()]
     brute = flat[torch.arange(2), flat_index] - log_z
     got = dist.log_prob(x)
-    torch.testing.assert_close(got, brute, atol=1e-9, rtol=0)
+    torch.testing.assert_close(got, brute, atol=1e-6, rtol=0)
     # the numpy path (pgm.tables) gives the same total log-potential (float32 networks)
     np.testing.assert_allclose(
         dist.score(x).detach().numpy()[:1], evaluate(graph, context).score(x.numpy()[:1]),
@@ -70,7 +92,7 @@ def test_log_prob_entropy_and_gradient_equal_brute_force(graph_case):
     g_got = torch.autograd.grad(objective_got, params, retain_graph=True)
     g_want = torch.autograd.grad(objective_want, params)
     for a, b in zip(g_got, g_want):
-        torch.testing.assert_close(a, b, atol=1e-6, rtol=1e-6)
+        torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
     assert any(float(a.abs().max()) > 0 for a in g_got)
 
 

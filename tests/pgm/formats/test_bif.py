@@ -169,3 +169,37 @@ def test_not_utf8_names_the_line(tmp_path):
     path.write_bytes(SMALL.encode() + b"variable \xff { }\n")
     with pytest.raises(FormatError, match=r"net\.bif:15: the file is not UTF-8"):
         read_bif(path)
+
+
+@pytest.mark.parametrize("name", ["asia", "alarm"])
+def test_shipped_networks_marginals_match_pyagrum(name):
+    # pyAgrum reads the same BIF file with its own parser and answers by its own
+    # junction-tree propagation (LazyPropagation): an external reference for our reader
+    # and our sum-product elimination together
+    gum = pytest.importorskip("pyagrum")
+    from pgm import marginals
+
+    path = resources.files("pgm").joinpath("data", f"{name}.bif")
+    bn = gum.loadBN(str(path))
+    graph = load_network(name)
+    assert sorted(bn.names()) == sorted(graph.variable_names)
+    rng = np.random.default_rng(3)
+    for count in (0, 1, 3):
+        chosen = sorted(rng.choice(len(graph.variables), size=count, replace=False))
+        evidence = {graph.variables[i].name: graph.variables[i].values[-1] for i in chosen}
+        engine = gum.LazyPropagation(bn)
+        engine.setEvidence(evidence)
+        engine.makeInference()
+        got = marginals(graph, evidence=evidence)
+        # pyAgrum keeps the file's numbers as float32 (0.01 -> 0.009999999776): the two
+        # agree to that rounding (measured: 2e-8 at most), not to float64's
+        for v in graph.variables:
+            if v.name in evidence:
+                continue
+            posterior = engine.posterior(v.name)
+            want = [posterior[{v.name: str(s)}] for s in v.values]
+            np.testing.assert_allclose(got.probs[v.name], want, atol=1e-6, err_msg=v.name)
+        if evidence:  # log P(e): the columns sum to 1, so log Z under evidence is it
+            assert got.log_partition == pytest.approx(
+                np.log(engine.evidenceProbability()), abs=1e-6
+            )

@@ -26,24 +26,26 @@ def test_gibbs_frequencies_follow_the_distribution(graph_case):
         np.testing.assert_allclose(got, want, atol=0.04)
 
 
-def _big_grid(n=20, states=4):  # induced width ≈ 20: 4**21 entries, beyond 2 GB
-    rng = np.random.default_rng(0)
+def _grid(rows, cols, states, seed=0):
+    rng = np.random.default_rng(seed)
     name = "v{}_{}".format
-    variables = [Variable(name(r, c), list(range(states))) for r in range(n) for c in range(n)]
+    variables = [
+        Variable(name(r, c), list(range(states))) for r in range(rows) for c in range(cols)
+    ]
     factors = [
         TabularFactor(
             f"f{r}_{c}_{d}", [name(r, c), name(r + dr, c + dc)], rng.normal(size=(states, states))
         )
-        for r in range(n)
-        for c in range(n)
+        for r in range(rows)
+        for c in range(cols)
         for d, (dr, dc) in enumerate([(0, 1), (1, 0)])
-        if r + dr < n and c + dc < n
+        if r + dr < rows and c + dc < cols
     ]
     return FactorGraph(variables, factors)
 
 
 def test_sample_serves_a_graph_beyond_the_budget_with_gibbs():
-    graph = _big_grid()
+    graph = _grid(20, 20, 4)  # induced width ≈ 20: 4**21 entries, beyond 2 GB
     with pytest.raises(MemoryBudgetError, match="'sample' \\(Gibbs sampling"):
         infer(graph, None, 1, "exact")
     got = infer(graph, None, 3, "sample", num_samples=200, seed=1)
@@ -53,9 +55,29 @@ def test_sample_serves_a_graph_beyond_the_budget_with_gibbs():
     np.testing.assert_array_equal(got.indices, again.indices)  # seeded
     with pytest.raises(MemoryBudgetError):
         infer(graph, None, 1, "sample", method="exact")
-    m = marginals(graph, method="sample", num_samples=200, seed=0)
+
+
+#: the 400-variable grid whose Gibbs marginals are checked: 10 x 40 binary variables
+#: (induced width 14 along min-fill: 2**15 entries), exact within the default budget and
+#: refused below BUDGET, so ``sample`` and ``marginals(method="sample")`` run Gibbs
+BUDGET = 100_000
+
+
+def test_gibbs_marginals_of_a_400_variable_grid_are_within_0_1_of_the_exact_ones():
+    graph = _grid(10, 40, 2)
+    with pytest.raises(MemoryBudgetError, match="'sample' \\(Gibbs sampling"):
+        marginals(graph, memory_budget=BUDGET)
+    exact = marginals(graph)  # sum-product elimination, 2**15-entry tables
+    m = marginals(graph, method="sample", num_samples=2000, seed=0, memory_budget=BUDGET)
     assert m.stats["sampler"] == "gibbs" and len(m.probs) == 400
     assert all(abs(p.sum() - 1) < 1e-12 for p in m.probs.values())
+    errors = np.array([abs(m.probs[v][0] - exact.probs[v][0]) for v in exact.probs])
+    # 2000 draws = 64 chains x 31-32 sweeps after 20 of burn-in: correlated, so looser
+    # than 2000 independent draws (standard error <= 0.011); measured with seeds 0, 1, 2:
+    # max 0.061, 0.077, 0.052, mean 0.0086, 0.0082, 0.0086. Stated tolerance: every
+    # marginal within 0.1 of the exact one, their mean within 0.02
+    assert errors.max() <= 0.1, errors.max()
+    assert errors.mean() <= 0.02, errors.mean()
 
 
 def test_gibbs_never_enters_a_hard_zero():
