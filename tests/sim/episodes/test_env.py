@@ -57,7 +57,14 @@ def test_gymnasium_and_sb3_env_checkers_pass():
         env.close()
 
 
-def test_sb3_ppo_learns_on_the_env():
+def test_sb3_ppo_collects_rollouts_and_updates_its_policy_on_the_env():
+    # what an outside RL library needs of the env: SB3's PPO steps it through two
+    # rollouts of 128 decisions, updates its networks from them, and predicts actions in
+    # the env's space. Whether PPO improves the return is not checked here: at this
+    # budget (256 decisions of 0.1 s) no return difference is distinguishable from seed
+    # noise; the learner of our own graph policy is tested for learning in
+    # tests/training/test_rl.py (test_ppo_learns_the_stand_in_turning_task)
+    import torch
     from stable_baselines3 import PPO
 
     env = _short_env(time_limit_s=2.0, replan_period_s=0.1)
@@ -66,8 +73,14 @@ def test_sb3_ppo_learns_on_the_env():
             "MultiInputPolicy", env, n_steps=128, batch_size=64, n_epochs=1, seed=0,
             device="cpu",
         )  # fmt: skip
+        before = [p.detach().clone() for p in model.policy.parameters()]
         model.learn(total_timesteps=256)
-        assert model.num_timesteps >= 256
+        assert model.num_timesteps == 256  # two full rollouts of n_steps
+        moved = [not torch.equal(a, b) for a, b in zip(before, model.policy.parameters())]
+        assert sum(moved) >= len(moved) // 2, moved  # the update reached most tensors
+        buffer = model.rollout_buffer
+        assert buffer.full and np.all(np.isfinite(buffer.rewards))
+        assert np.isfinite(buffer.returns).all() and buffer.rewards.std() > 0
         action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
         assert env.action_space.contains(action)
     finally:
