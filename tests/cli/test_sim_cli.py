@@ -1,8 +1,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -14,19 +12,28 @@ _SPEC_KEYS = {
 }  # fmt: skip
 
 
-def _gaitgraph(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", *args], capture_output=True, text=True, timeout=180
-    )
+class _Result:
+    """A finished command as subprocess.run reports it (returncode, stdout, stderr)."""
+
+    def __init__(self, code: int, out: str, err: str) -> None:
+        self.returncode, self.stdout, self.stderr = code, out, err
+
+
+def _gaitgraph(cli_main, *args: str) -> _Result:
+    """The console script's main in this process (``cli_main``, tests/cli/conftest.py;
+    serial executor, no workers): a second interpreter per command cost seconds of
+    imports; test_pgm_cli.py's test_console_script_end_to_end runs the installed script."""
+    return _Result(*cli_main(*args))
 
 
 @pytest.fixture(scope="module")
-def short_results(tmp_path_factory):
+def short_results(tmp_path_factory, cli_main):
     root = tmp_path_factory.mktemp("evaluate")
     config = root / "short.toml"
     config.write_text("[evaluate]\ntime_limit_s = 3.0\nexecutor = 'serial'\n")
     out = root / "res"
     r = _gaitgraph(
+        cli_main,
         "evaluate", "--config", str(config), "--controllers", "baseline", "--paths", "1,2",
         "--terrains", "flat,nonflat", "--repeats", "1", "--seed", "5", "--out", str(out), "--json",
     )  # fmt: skip
@@ -55,17 +62,20 @@ def test_evaluate_writes_spec_episodes_jsonl(short_results):
         assert cell["episodes"] == 1 and cell["success_rate"] == 0.0
 
 
-def test_plot_paths_draws_the_results(short_results, tmp_path):
+def test_plot_paths_draws_the_results(short_results, tmp_path, cli_main):
     out, _ = short_results
     png = tmp_path / "p.png"
-    r = _gaitgraph("plot", "paths", "--results", str(out), "--paths", "2", "--out", str(png))
+    r = _gaitgraph(
+        cli_main, "plot", "paths", "--results", str(out), "--paths", "2", "--out", str(png)
+    )
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_render_writes_a_gif(tmp_path):
+def test_render_writes_a_gif(tmp_path, cli_main):
     gif = tmp_path / "walk.gif"
     r = _gaitgraph(
+        cli_main,
         "render", "--controller", "baseline", "--paths", "1", "--terrain", "nonflat",
         "--time-limit", "1.0", "--out", str(gif), "--json",
     )  # fmt: skip
@@ -74,11 +84,12 @@ def test_render_writes_a_gif(tmp_path):
     assert json.loads(r.stdout)["sim_s"] == pytest.approx(1.0)
 
 
-def test_controller_options_from_the_command_line_and_the_config(tmp_path):
+def test_controller_options_from_the_command_line_and_the_config(tmp_path, cli_main):
     out = tmp_path / "res"
     config = tmp_path / "opts.toml"
     config.write_text("[evaluate]\ntime_limit_s = 2.0\nexecutor = 'serial'\n")
     r = _gaitgraph(
+        cli_main,
         "evaluate", "--config", str(config), "--controllers", "proposed", "--paths", "1",
         "--terrains", "flat", "--option", "proposed.top_k=2", "--out", str(out), "--json",
     )  # fmt: skip
@@ -88,7 +99,7 @@ def test_controller_options_from_the_command_line_and_the_config(tmp_path):
         "[evaluate]\ntime_limit_s = 2.0\nexecutor = 'serial'\n"
         "[evaluate.controller_options.proposed]\ntop_k = 'many'\n"
     )
-    r = _gaitgraph("evaluate", "--config", str(config), "--controllers", "proposed",
+    r = _gaitgraph(cli_main, "evaluate", "--config", str(config), "--controllers", "proposed",
                    "--paths", "1", "--terrains", "flat", "--out", str(out))  # fmt: skip
     assert r.returncode == 2 and "top_k" in r.stderr and "Traceback" not in r.stderr
 
@@ -122,16 +133,16 @@ def test_controller_options_from_the_command_line_and_the_config(tmp_path):
         "option-controller",
     ],
 )
-def test_bad_inputs_exit_2_with_one_line(tmp_path, args, word):
+def test_bad_inputs_exit_2_with_one_line(tmp_path, args, word, cli_main):
+    # in this process (the console script's main): a second interpreter per case cost
+    # 8-35 s of imports under load; test_console_script_end_to_end runs the real script
     one = tmp_path / "one.csv"
     one.write_text("x,y\n0,0\n")
     args = [a.replace("{one}", str(one)) for a in args]
-    r = (
-        _gaitgraph(*args, "--out", str(tmp_path / "o"))
-        if args[0] == "evaluate"
-        else _gaitgraph(*args)
-    )
-    assert r.returncode == 2, r.stderr
-    assert "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert word in r.stderr
+    if args[0] == "evaluate":
+        args = [*args, "--out", str(tmp_path / "o")]
+    code, _, err = cli_main(*args)
+    assert code == 2, err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert word in err
