@@ -2,7 +2,7 @@
 
 Same equations (with the uniform phase psi), step rule, gain cap, stable-state test and
 divergence rule as the
-float64 reference (:mod:`cpg.dynamics`, :mod:`cpg.convergence`); tested against it.
+float64 reference (:mod:`cpg.dynamics`, :mod:`cpg.stability`); tested against it.
 What makes it fast:
 
 - one kernel, ``@njit(cache=True, fastmath=..., error_model="numpy")``, candidates in
@@ -32,6 +32,7 @@ from numba import njit
 from cpg.config import CPGConfig
 from cpg.dynamics import DIVERGENCE_LIMIT, TIE_BREAK_RAD, OscillatorBatch
 from cpg.geometry import uniform_phase_table
+from cpg.stability import numpy_convergence_times, stability_steps
 
 __all__ = ["fast_convergence_times"]
 
@@ -235,8 +236,6 @@ def fast_convergence_times(
         raise ValueError(
             f"the numba backend implements formulation 'proposed' only, got {formulation!r}"
         )
-    from cpg.convergence import CONVERGENCE_INTEGRATORS, stability_steps
-
     n = len(batch)
     n_horizon, n_dwell = stability_steps(config)
     t_p = np.full(n, np.inf)
@@ -282,5 +281,5 @@ def fast_convergence_times(
             k=batch.k[other],
             omega=batch.omega[other],
         )
-        t_p[other] = CONVERGENCE_INTEGRATORS["numpy"](z[other].copy(), sub, formulation, config)
+        t_p[other] = numpy_convergence_times(z[other].copy(), sub, formulation, config)
     return (t_p, work) if with_work else t_p
