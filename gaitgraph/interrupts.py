@@ -10,6 +10,7 @@ SIGINT, 143 for SIGTERM.
 
 from __future__ import annotations
 
+import multiprocessing.util
 import os
 import shlex
 import signal
@@ -49,6 +50,11 @@ def exit_now(code: int) -> None:
     modules) takes about 2 s on a loaded 2-core machine, which an interrupted user should
     not wait for. Not for library code: it skips ``atexit`` handlers and ``finally`` blocks.
     """
+    # The finalisers multiprocessing runs at a normal exit (exit priority >= 0), which
+    # os._exit skips: they unlink and unregister the named semaphores of a stopped
+    # process pool's queues, which the resource tracker (it outlives us) otherwise
+    # reports as leaked ("There appear to be 5 leaked semaphore objects").
+    multiprocessing.util._run_finalizers(0)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -115,6 +115,9 @@ def test_an_interrupted_evaluation_keeps_its_episodes_and_resumes(
     command = _command(config, path_file, out, "--executor", executor, "--workers", "2")
     process, stderr, exit_s = _interrupt(command, out, signum, after=2)
     assert process.returncode == code, stderr
+    # multiprocessing's resource tracker outlives the command and shares its stderr: a
+    # pool's semaphores not unlinked before os._exit were reported here (issue 22)
+    assert "leaked" not in stderr, stderr
     assert exit_s < EXIT_GUARD_S
     assert _group_is_gone(process.pid), "worker processes outlived the command"
     ours = [line for line in stderr.splitlines() if line.startswith("gaitgraph:")]
