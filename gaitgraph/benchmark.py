@@ -20,24 +20,39 @@ crosses the cells with the evaluation's controllers, paths and repeats; repeat r
 same seed on every terrain, so a family's levels share their layout (Poisson boxes,
 board spacing) and start offsets: differences between levels are the heights, not the
 draws.
+
+Any family at any level from the command line (``--terrains flat,boards@0.15,
+ramp_along_path@0.20``): :func:`terrain_cell` reads one label against the families of
+the config's ``[evaluate.benchmark]`` table, or, when the config has none, of the shipped
+``configs/benchmark.toml`` (:func:`shipped_families`), so the families' parameters stay
+in configs.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 from typing import Any
 
 from gaitgraph.errors import UserError
 
 __all__ = [
+    "BENCHMARK_CONFIG",
     "BenchmarkSpec",
     "TerrainCell",
+    "cell_label",
     "parse_benchmark",
+    "shipped_families",
+    "terrain_cell",
     "terrain_cells",
 ]
 
 _KEYS = {"levels_m", "flat", "families"}
+#: the shipped benchmark config, whose family tables ``--terrains FAMILY@LEVEL`` uses when
+#: the evaluation's config has no ``[evaluate.benchmark]`` table (a checkout's configs/)
+BENCHMARK_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "benchmark.toml"
 
 
 @dataclass(frozen=True)
@@ -105,6 +120,13 @@ def parse_benchmark(table: Any, where: str = "[evaluate.benchmark]") -> Benchmar
     return BenchmarkSpec(tuple(float(v) for v in levels), flat, tuple(out))
 
 
+def cell_label(family: str, level_m: float) -> str:
+    """``"<family>@<level>"``: the level in m with 2 decimals (``boards@0.15``), more
+    where 2 would round it (``boards@0.125``), so two levels never share a label."""
+    text = f"{level_m:.2f}"
+    return f"{family}@{text if float(text) == level_m else repr(float(level_m))}"
+
+
 def terrain_cells(spec: BenchmarkSpec) -> list[TerrainCell]:
     """Flat (if asked), then every family at every level, in the spec's order."""
     from sim.world.terrain import TerrainConfig
@@ -113,5 +135,54 @@ def terrain_cells(spec: BenchmarkSpec) -> list[TerrainCell]:
     for family, base in spec.families:
         for level in spec.levels_m:
             config = replace(base, obstacle_height_m=level)
-            cells.append(TerrainCell(f"{family}@{level:.2f}", family, level, config))
+            cells.append(TerrainCell(cell_label(family, level), family, level, config))
     return cells
+
+
+def shipped_families(config_file: str | Path = BENCHMARK_CONFIG) -> dict[str, Any]:
+    """family name -> its ``sim.world.terrain.TerrainConfig`` (at level 0), from the
+    ``[evaluate.benchmark.families]`` tables of ``config_file`` (default: the shipped
+    ``configs/benchmark.toml``). UserError when the file is missing or has none."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    file = Path(config_file)
+    if not file.is_file():
+        raise UserError(
+            f"--terrains: FAMILY@LEVEL takes its family from {file}, which does not exist; "
+            "pass --config with an [evaluate.benchmark] table of families"
+        )
+    with open(file, "rb") as fh:
+        table = tomllib.load(fh).get("evaluate", {}).get("benchmark")
+    if table is None:
+        raise UserError(f"--terrains: {file} has no [evaluate.benchmark] table of families")
+    return dict(parse_benchmark(table, f"{file} [evaluate.benchmark]").families)
+
+
+def terrain_cell(
+    item: str, families: Mapping[str, Any], others: tuple[str, ...] = ()
+) -> TerrainCell:
+    """The cell of a ``--terrains`` item ``FAMILY@LEVEL`` (LEVEL: the maximum obstacle
+    height, m, > 0) with the family's config from ``families`` (name -> TerrainConfig).
+    A bad item raises UserError naming it, the known families and ``others`` (the other
+    labels the caller accepts, e.g. flat and nonflat)."""
+    family, sep, text = str(item).strip().rpartition("@")
+    expected = ", ".join([*others, *(f"{name}@LEVEL" for name in families)])
+    try:
+        level = float(text) if sep else math.nan
+    except ValueError:
+        level = math.nan
+    if not sep or family not in families:
+        known = ", ".join(families) or "none"
+        raise UserError(
+            f"--terrains: {item!r} is not a terrain; expected one of {expected} "
+            f"(LEVEL = maximum obstacle height in m; known families: {known})"
+        )
+    if not (math.isfinite(level) and level > 0):
+        raise UserError(
+            f"--terrains: {item!r}: expected a level (maximum obstacle height, m) > 0 after "
+            f"'@', got {text!r}"
+        )
+    config = replace(families[family], obstacle_height_m=level)
+    return TerrainCell(cell_label(family, level), family, level, config)

@@ -358,20 +358,50 @@ def _terrain_configs(terrains: Sequence[str], overrides: Mapping[str, Any]):
 
 
 def _terrains_of(settings: EvaluationSettings) -> dict[str, Any]:
-    """label -> TerrainConfig of the evaluation's terrains, in order: flat/nonflat, or the
-    benchmark's cells (all of them unless ``terrains`` names some)."""
-    if settings.benchmark is None:
-        configs = _terrain_configs(settings.terrains, settings.terrain)
-        return {label: configs[label] for label in settings.terrains}
-    from gaitgraph.benchmark import parse_benchmark, terrain_cells
+    """label -> TerrainConfig of the evaluation's terrains, in order.
 
-    cells = {c.label: c.config for c in terrain_cells(parse_benchmark(settings.benchmark))}
-    if tuple(settings.terrains) == TERRAINS:  # not chosen: every cell
-        return cells
-    unknown = [t for t in settings.terrains if t not in cells]
-    if unknown:
-        raise UserError(f"--terrains: {unknown[0]!r} is not a benchmark cell; known: {list(cells)}")
-    return {label: cells[label] for label in settings.terrains}
+    Without an ``[evaluate.benchmark]`` table: ``flat``, ``nonflat`` (the
+    ``[evaluate.terrain]`` ramp) and ``FAMILY@LEVEL`` (a family of the shipped
+    configs/benchmark.toml at any level, m). With one: every cell of the benchmark unless
+    ``terrains`` names some, which may be its cells or its families at other levels.
+    """
+    from gaitgraph.benchmark import parse_benchmark, shipped_families, terrain_cell, terrain_cells
+
+    if not settings.terrains:
+        raise UserError("--terrains: expected a comma list of terrains, got none")
+    if settings.benchmark is None:
+        cells: dict[str, Any] = {}
+        families = None  # read on demand: flat/nonflat need no file
+        others: tuple[str, ...] = TERRAINS
+    else:
+        spec = parse_benchmark(settings.benchmark)
+        cells = {c.label: c.config for c in terrain_cells(spec)}
+        if tuple(settings.terrains) == TERRAINS:  # not chosen: every cell
+            return cells
+        families = dict(spec.families)
+        others = ("flat",) if spec.flat else ()
+    out: dict[str, Any] = {}
+    for item in settings.terrains:
+        if item in cells:
+            out[item] = cells[item]
+        elif settings.benchmark is None and item in TERRAINS:
+            out[item] = _terrain_configs([item], settings.terrain)[item]
+        elif settings.benchmark is not None and item == "flat":
+            from sim.world.terrain import TerrainConfig
+
+            out[item] = TerrainConfig(kind="flat")
+        else:
+            if families is None:  # the shipped families; their names for a bad item's message
+                families = shipped_families() if "@" in item or _shipped() else {}
+            cell = terrain_cell(item, families, others)
+            out[cell.label] = cell.config
+    return out
+
+
+def _shipped() -> bool:
+    from gaitgraph.benchmark import BENCHMARK_CONFIG
+
+    return BENCHMARK_CONFIG.is_file()
 
 
 def episode_seed(seed: int, repeat: int) -> int:

@@ -84,7 +84,13 @@ def _progress(total: int, label: str):
     default=None,
     help="A user path: CSV with header x,y (metres).",
 )
-@click.option("--terrains", default=None, help="Comma list of flat,nonflat.")
+@click.option(
+    "--terrains",
+    default=None,
+    help="Comma list of flat, nonflat and FAMILY@LEVEL: a terrain family of "
+    "configs/benchmark.toml (boards, ramp_along_path) at a maximum obstacle height in m, "
+    "e.g. flat,boards@0.15,ramp_along_path@0.20.",
+)
 @click.option("--repeats", type=int, default=None, help="Episodes per cell (default 1).")
 @click.option("--seed", type=int, default=None, help="Seed of the protocol (default 0).")
 @click.option("--backend", default=None, help="Inference backend of inference controllers.")

@@ -209,10 +209,10 @@ def test_a_small_benchmark_runs_end_to_end_with_the_camera(tmp_path):
     parsed = list(csv.DictReader(io.StringIO((out / "benchmark.csv").read_text())))
     assert len(parsed) == 4 and parsed[0]["success_high"] == f"{wilson(0, 2).high:.6g}"
     assert (out / "difficulty.png").stat().st_size > 10_000
-    # one cell by its label; a label that is not a cell is refused in one line
+    # one cell by its label; a family the table lacks is refused in one line
     r = evaluate("--config", config, "--terrains", "boards@0.05", "--repeats", "1",
                  "--out", tmp_path / "one", "--json")  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert [c["terrain"] for c in json.loads(r.stdout)["cells"]] == ["boards@0.05"]
-    r = evaluate("--config", config, "--terrains", "boards@0.07", "--out", tmp_path / "bad")
-    assert r.returncode == 2 and "boards@0.07" in r.stderr and "Traceback" not in r.stderr
+    r = evaluate("--config", config, "--terrains", "gravel@0.07", "--out", tmp_path / "bad")
+    assert r.returncode == 2 and "gravel@0.07" in r.stderr and "Traceback" not in r.stderr
