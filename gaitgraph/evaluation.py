@@ -127,12 +127,17 @@ class EvaluationRun:
         settings: EvaluationSettings,
         planned: Sequence[PlannedEpisode],
         store: EpisodeStore,
+        runner: Any = None,
     ) -> None:
+        from sim.episodes.runner import Runner
+
         self.settings = settings
         self.planned = list(planned)
         self.store = store
         self.todo = [ep for ep in self.planned if not store.has(ep.key)]
         self.failed = 0
+        # sim.episodes.runner.Runner; open() makes it, to join a cluster before writing
+        self.runner = runner or Runner(settings.executor, settings.workers, settings.ray_address)
 
     @classmethod
     def open(
@@ -148,11 +153,23 @@ class EvaluationRun:
         settings must be these (:class:`UserError` names the first that differs).
         ``command``: the command-line arguments, kept in ``settings.json``.
         """
+        from sim.episodes.runner import Runner
+
         planned = plan_episodes(settings)
-        store = EpisodeStore.open(
-            Path(out_dir), result_settings(planned), [ep.key for ep in planned], resume, command
-        )
-        return cls(settings, planned, store)
+        runner = Runner(settings.executor, settings.workers, settings.ray_address)
+        if settings.ray_address is not None:
+            # an existing cluster that cannot be joined (address, token) fails here, before
+            # the folder is written, so the same command works once the cause is fixed
+            runner.connect()
+        try:
+            store = EpisodeStore.open(
+                Path(out_dir), result_settings(planned), [ep.key for ep in planned], resume,
+                command,
+            )  # fmt: skip
+        except BaseException:
+            runner.close()
+            raise
+        return cls(settings, planned, store, runner)
 
     @property
     def out(self) -> Path:
@@ -174,8 +191,9 @@ class EvaluationRun:
         self.close()
 
     def close(self) -> None:
-        """Close the folder's episode file (idempotent)."""
+        """Close the folder's episode file and the runner (idempotent)."""
         self.store.close()
+        self.runner.close()
 
     def run(self, progress: Progress | None = None, deferred: Deferred | None = None) -> int:
         """Run :attr:`todo` on the settings' executor, appending each finished episode to
@@ -184,13 +202,13 @@ class EvaluationRun:
         records). On any exception, an interrupt included, the workers are stopped
         without waiting for the episodes in flight and the exception propagates.
         """
-        from sim.episodes.runner import RunFailure, Runner
+        from sim.episodes.runner import RunFailure
 
         guard = deferred or contextlib.nullcontext
         conditions = bool(self.settings.conditions)
-        todo, s = self.todo, self.settings
+        todo = self.todo
         # an exception (an interrupt too) stops the workers without waiting: Runner.__exit__
-        with Runner(s.executor, s.workers, s.ray_address) as runner:
+        with self.runner as runner:
             configs = [ep.config for ep in todo]
             for done, (index, result) in enumerate(runner.imap_unordered(configs), 1):
                 ep = todo[index]

@@ -54,6 +54,7 @@ from sim.episodes.rollout import (
 )
 from sim.episodes.runner import (
     EXECUTORS,
+    ClusterConnectionError,
     RunFailure,
     Runner,
     run_many,
@@ -68,6 +69,7 @@ from sim.episodes.scene import (
 )
 
 __all__ = [
+    "ClusterConnectionError",
     "ControlLatency",
     "ControlLatencyWrapper",
     "DepthNoise",

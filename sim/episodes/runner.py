@@ -41,7 +41,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["EXECUTORS", "Runner", "RunFailure", "run_many", "simulate"]
+__all__ = ["EXECUTORS", "ClusterConnectionError", "Runner", "RunFailure", "run_many", "simulate"]
 
 EXECUTORS = ("serial", "process", "ray")
 
@@ -53,6 +53,34 @@ EXECUTORS = ("serial", "process", "ray")
 #: GA worker reached 1.3 GB in 15 generations). Results do not depend on it (each run
 #: builds its own client). Ray workers are not recycled.
 RUNS_PER_WORKER = 500
+
+
+class ClusterConnectionError(ConnectionError, ValueError):
+    """An existing ray cluster (``ray_address``) could not be joined; the message says
+    what to check (the address, and the cluster's token authentication: docs/evaluation.md).
+    Also a ValueError: a bad address is bad input (the CLI reports it in one line, exit 2)."""
+
+
+def _connection_hint(address: str, exc: BaseException) -> str:
+    """One line: what failed and what to do. Ray's own error does not say why (a wrong
+    address and a missing token both read "Failed to connect to Ray cluster")."""
+    mode = os.environ.get("RAY_AUTH_MODE")
+    if mode == "token":
+        auth = (
+            "RAY_AUTH_MODE=token is set: check that the token (RAY_AUTH_TOKEN, "
+            "RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token) is the cluster's"
+        )
+    else:
+        auth = (
+            "a cluster with token authentication (Ray's default once a token exists in "
+            "~/.ray/auth_token) needs RAY_AUTH_MODE=token and its token here and for every "
+            "'ray start' (or RAY_AUTH_MODE=disabled for all of them)"
+        )
+    reason = " ".join(str(exc).split()) or type(exc).__name__
+    return (
+        f"ray address {address}: cannot connect ({type(exc).__name__}: {reason}); check the "
+        f"address with 'ray status --address {address}'; {auth}; see docs/evaluation.md"
+    )
 
 
 def simulate(config) -> Any:
@@ -184,10 +212,13 @@ class Runner:
             self._ray_owned = False
             # ray.init installs its own SIGTERM/SIGINT handlers in the driver and
             # shutdown leaves them: give the caller's back
-            for signum, handler in self._saved_handlers.items():
-                signal.signal(signum, handler)
-            self._saved_handlers = {}
+            self._restore_handlers()
         self._remote = None
+
+    def _restore_handlers(self) -> None:
+        for signum, handler in self._saved_handlers.items():
+            signal.signal(signum, handler)
+        self._saved_handlers = {}
 
     def map(self, configs: Sequence, progress: Callable[[int, int], None] | None = None) -> list:
         """Results of ``configs`` in input order; ``progress(done, total)`` after each.
@@ -241,28 +272,42 @@ class Runner:
         for future in as_completed(futures):
             yield future.result()
 
+    def connect(self) -> None:
+        """Join the ray cluster now (``ray`` only; the other executors start their workers
+        on the first call). Raises :class:`ClusterConnectionError` when an existing
+        cluster (``ray_address``) cannot be joined. Idempotent."""
+        if self.executor != "ray" or self._remote is not None:
+            return
+        import ray
+
+        if not ray.is_initialized():
+            if threading.current_thread() is threading.main_thread():
+                self._saved_handlers = {
+                    s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)
+                }
+            if self.ray_address is not None:
+                try:
+                    ray.init(address=self.ray_address, log_to_driver=False)
+                except (ConnectionError, ValueError, ray.exceptions.RayError) as exc:
+                    # (AuthenticationError, a RayError: RAY_AUTH_MODE=token without a token)
+                    self._restore_handlers()
+                    raise ClusterConnectionError(_connection_hint(self.ray_address, exc)) from exc
+            else:
+                # "local": always a new local cluster, never a stray one found on the machine
+                ray.init(
+                    address="local",
+                    num_cpus=self.workers,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
+            self._ray_owned = True
+        self._remote = ray.remote(num_cpus=1)(_run_safely)
+
     def _imap_ray(self, configs: list) -> Iterator[tuple[int, Any]]:
         import ray
 
-        if self._remote is None:
-            if not ray.is_initialized():
-                if threading.current_thread() is threading.main_thread():
-                    self._saved_handlers = {
-                        s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)
-                    }
-                if self.ray_address is not None:
-                    ray.init(address=self.ray_address, log_to_driver=False)
-                else:
-                    # "local": always a new local cluster, never a stray one found on the machine
-                    ray.init(
-                        address="local",
-                        num_cpus=self.workers,
-                        include_dashboard=False,
-                        log_to_driver=False,
-                        configure_logging=False,
-                    )
-                self._ray_owned = True
-            self._remote = ray.remote(num_cpus=1)(_run_safely)
+        self.connect()
         self._ray_pending = [self._remote.remote(item) for item in enumerate(configs)]
         while self._ray_pending:
             ready, self._ray_pending = ray.wait(self._ray_pending, num_returns=1)
