@@ -62,25 +62,37 @@ class ClusterConnectionError(ConnectionError, ValueError):
 
 
 def _connection_hint(address: str, exc: BaseException) -> str:
-    """One line: what failed and what to do. Ray's own error does not say why (a wrong
-    address and a missing token both read "Failed to connect to Ray cluster")."""
-    mode = os.environ.get("RAY_AUTH_MODE")
-    if mode == "token":
-        auth = (
-            "RAY_AUTH_MODE=token is set: check that the token (RAY_AUTH_TOKEN, "
-            "RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token) is the cluster's"
+    """One line: what failed and what to do. Ray's own error reads "Failed to connect to
+    Ray cluster" for a wrong address and for a missing token alike; the reason is in the
+    exceptions it chains, so they are searched for the token's."""
+    chain, cause = [], exc
+    while cause is not None and len(chain) < 5:
+        chain.append(str(cause))
+        cause = cause.__cause__ or cause.__context__
+    text = " ".join(chain)
+    token = os.environ.get("RAY_AUTH_MODE") == "token"
+    if "no authentication token was found" in text:
+        todo = (
+            "RAY_AUTH_MODE=token is set but no token was found: give the cluster's token "
+            "in ~/.ray/auth_token, RAY_AUTH_TOKEN_PATH=FILE or RAY_AUTH_TOKEN (on the head: "
+            "'ray get-auth-token')"
+        )
+    elif "InvalidAuthToken" in text or "Unauthenticated" in text:
+        todo = "the cluster uses token authentication and refused this process's token; " + (
+            "check that RAY_AUTH_TOKEN, RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token holds the "
+            "cluster's ('ray get-auth-token' on the head)"
+            if token
+            else "run with RAY_AUTH_MODE=token and the cluster's token (~/.ray/auth_token, "
+            "RAY_AUTH_TOKEN_PATH or RAY_AUTH_TOKEN; 'ray get-auth-token' on the head)"
         )
     else:
-        auth = (
-            "a cluster with token authentication (Ray's default once a token exists in "
-            "~/.ray/auth_token) needs RAY_AUTH_MODE=token and its token here and for every "
-            "'ray start' (or RAY_AUTH_MODE=disabled for all of them)"
+        todo = (
+            f"check that a cluster runs there ('ray status --address {address}'); a cluster "
+            "with token authentication (Ray's default once ~/.ray/auth_token exists) also "
+            "needs RAY_AUTH_MODE=token and its token here"
         )
     reason = " ".join(str(exc).split()) or type(exc).__name__
-    return (
-        f"ray address {address}: cannot connect ({type(exc).__name__}: {reason}); check the "
-        f"address with 'ray status --address {address}'; {auth}; see docs/evaluation.md"
-    )
+    return f"ray address {address}: cannot connect ({reason}): {todo}; see docs/evaluation.md"
 
 
 def simulate(config) -> Any:
