@@ -40,6 +40,7 @@ __all__ = [
     "GAResult",
     "Evaluator",
     "checkpoint_path",
+    "family_terrain_seed",
     "run_ga",
 ]
 
@@ -77,6 +78,10 @@ class GAConfig:
     behaviours             B values (1/m)
     domains                name → allowed values of every parameter (SPEC §3)
     fixed                  name → value of parameters that are not searched
+    terrains               family name → ``sim.world.terrain.TerrainConfig`` fields
+                           (plain data; the height is E): every individual is scored
+                           on each family, fitness = their mean. Empty (default) =
+                           the paper's Poisson boxes (``training.rollouts``)
     =====================  ==========================================================
     """
 
@@ -89,6 +94,7 @@ class GAConfig:
     environments: tuple[float, ...] = TRAINING_ENVIRONMENTS
     behaviours: tuple[float, ...] = TRAINING_BEHAVIOURS
     fixed: Mapping[str, float] = field(default_factory=dict)
+    terrains: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.population < 2:
@@ -109,6 +115,9 @@ class GAConfig:
                 )
         if not self.environments or not self.behaviours:
             raise ValueError("environments/behaviours: expected at least one value each")
+        for name, fields_ in self.terrains.items():
+            if not name or not isinstance(fields_, Mapping):
+                raise ValueError(f"terrains.{name}: expected a table of TerrainConfig fields")
 
     @property
     def searched(self) -> tuple[str, ...]:
@@ -128,7 +137,26 @@ class GAConfig:
         d["fixed"] = dict(self.fixed)
         d["environments"] = list(self.environments)
         d["behaviours"] = list(self.behaviours)
+        d["terrains"] = {k: {f: _plain(v) for f, v in t.items()} for k, t in self.terrains.items()}
+        if not self.terrains:  # the paper's range: its shipped checkpoints stay readable
+            d.pop("terrains")
         return d
+
+
+def family_terrain_seed(combination_seed: int, family: int) -> int:
+    """Seed of terrain family ``family``'s obstacles (``GAConfig.terrains``, in order)
+    under the combination whose seed is ``combination_seed`` (``GAConfig.terrain_seed``):
+    64-bit and >= 2**32, so never one of the evaluation's seeds, which are 32-bit by
+    construction (``gaitgraph.protocol.episode_seed``/``terrain_seed``; the property is
+    checked by ``gaitgraph.ga_config.check_seeds_disjoint``)."""
+    state = np.random.SeedSequence([int(combination_seed), int(family), 2]).generate_state(
+        1, np.uint64
+    )
+    return int(state[0]) | (1 << 32)
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, (list, tuple)) else value
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ from training.ga import (
     checkpoint_path,
     run_ga,
 )
-from training.rollouts import RolloutSettings, SimEvaluator
+from training.rollouts import RolloutSettings, SimEvaluator, family_configs
 
 __all__ = ["ga_config", "ga_files", "train_mapping"]
 
@@ -41,10 +42,13 @@ def ga_config(
     seed: int = 0,
     environments: Sequence[float] | None = None,
     behaviours: Sequence[float] | None = None,
+    terrains: dict[str, dict[str, Any]] | None = None,
 ) -> GAConfig:
     """The GA settings of ``formulation`` (``proposed`` or ``legacy``) over every parameter's
     SPEC §3 domain (:data:`cpg.DEFAULT_DOMAINS`); ``environments`` E (m) and ``behaviours``
-    B (1/m) default to the paper's §IV values. ``legacy`` fixes d = 2."""
+    B (1/m) default to the paper's §IV values. ``legacy`` fixes d = 2. ``terrains``: the
+    terrain families each individual is scored on (``GAConfig.terrains``; default the
+    paper's Poisson boxes)."""
     from cpg import DEFAULT_DOMAINS
 
     return GAConfig(
@@ -57,6 +61,7 @@ def ga_config(
         environments=tuple(environments) if environments else TRAINING_ENVIRONMENTS,
         behaviours=tuple(behaviours) if behaviours else TRAINING_BEHAVIOURS,
         fixed={"d": 2.0} if formulation == "legacy" else {},
+        terrains=dict(terrains or {}),
     )
 
 
@@ -110,6 +115,8 @@ def train_mapping(
     from training.plots import plot_convergence
 
     out, checkpoint = ga_files(config.formulation, out, checkpoint, resume)
+    if config.terrains:  # the families every individual is scored on (checkpointed)
+        rollout = replace(rollout, terrains=family_configs(config.terrains))
     started = time.perf_counter()
     # an interrupt (any exception) stops the workers without waiting for rollouts in flight
     with SimEvaluator(rollout, executor, workers, ray_address) as evaluator:
@@ -123,6 +130,10 @@ def train_mapping(
             "duration_s": rollout.duration_s,
             "formulation": rollout.formulation,
             "fitness_weights": rollout.weights.__dict__,
+            "terrains": {name: asdict(t) for name, t in rollout.terrains} or "poisson boxes",
+            "terrain_seeds": "training.ga.family_terrain_seed (>= 2**32)"
+            if rollout.terrains
+            else "derived_seed(combination seed, 1)",
         },
         "sim": SimSettings().__dict__,
         "executor": executor,

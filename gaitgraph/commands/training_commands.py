@@ -146,24 +146,33 @@ def ga_interrupted_message(
     required=True,
     help="CPG formulation (legacy fixes d = 2).",
 )
-@click.option("--population", type=click.IntRange(min=2), default=24, show_default=True)
-@click.option("--generations", type=click.IntRange(min=1), default=15, show_default=True)
+@click.option(
+    "--config",
+    "config_file",
+    type=click.Path(dir_okay=False, exists=True),
+    default=None,
+    help="TOML file with a [ga] table (gaitgraph.ga_config; e.g. configs/ga_benchmark_range.toml: "
+    "the benchmark's range on both terrain families). Options given here win.",
+)
+@click.option("--population", type=click.IntRange(min=2), default=None, help="[default: 24]")
+@click.option("--generations", type=click.IntRange(min=1), default=None, help="[default: 15]")
 @click.option(
     "--rollout-s",
     type=click.FloatRange(min=0.1),
-    default=8.0,
-    show_default=True,
-    help="Simulated seconds per individual.",
+    default=None,
+    help="Simulated seconds per individual.  [default: 8.0]",
 )
-@click.option("--rows-per-combination", type=click.IntRange(min=1), default=7, show_default=True)
+@click.option(
+    "--rows-per-combination", type=click.IntRange(min=1), default=None, help="[default: 7]"
+)
 @click.option("--environments", default=None, help="E values (m), comma-separated.")
 @click.option("--behaviours", default=None, help="B values (1/m), comma-separated.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=int, default=None, help="[default: 0]")
 @click.option(
     "--executor",
     type=click.Choice(["serial", "process", "ray"]),
-    default="process",
-    show_default=True,
+    default=None,
+    help="[default: process]",
 )
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Default: all CPUs.")
 @click.option("--ray-address", default=None, help="An existing Ray cluster ('auto' or host:port).")
@@ -196,6 +205,7 @@ def ga_interrupted_message(
 @json_option
 def train_ga(
     formulation,
+    config_file,
     population,
     generations,
     rollout_s,
@@ -216,18 +226,24 @@ def train_ga(
     """Run the genetic algorithm over every (E, B) and write the mapping CSV."""
     import json as json_module
 
+    from gaitgraph.ga_config import check_seeds_disjoint, ga_settings, read_ga_config
     from training.ga_run import ga_config, ga_files, train_mapping
-    from training.rollouts import RolloutSettings
+    from training.rollouts import RolloutSettings, family_configs
 
-    config = ga_config(
-        formulation,
-        population,
-        generations,
-        rows_per_combination,
-        seed,
-        _floats("--environments", environments),
-        _floats("--behaviours", behaviours),
-    )
+    chosen = ga_settings(
+        read_ga_config(config_file), formulation, population=population,
+        generations=generations, rows_per_combination=rows_per_combination, seed=seed,
+        environments=_floats("--environments", environments),
+        behaviours=_floats("--behaviours", behaviours), rollout_s=rollout_s,
+        executor=executor, workers=workers, ray_address=ray_address, out=out_file,
+    )  # fmt: skip
+    config = ga_config(formulation, **chosen["config"])
+    if config.terrains:  # the benchmark's range: never an evaluation's terrain
+        family_configs(config.terrains)  # a bad family field is named before anything runs
+        check_seeds_disjoint(config)
+    rollout_s, executor = chosen["rollout_s"], chosen["executor"]
+    workers, ray_address, out_file = chosen["workers"], chosen["ray_address"], chosen["out"]
+    generations = config.generations
     settings = RolloutSettings(formulation=formulation, duration_s=rollout_s)
     out, checkpoint = ga_files(formulation, out_file, checkpoint, resume)
     bar = progress_bar(total=generations, unit="gen", disable=not progress or as_json, leave=False)

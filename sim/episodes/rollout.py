@@ -252,7 +252,9 @@ class RolloutConfig:
 
     The robot starts at the origin facing +x; the trajectory is in that start frame.
     ``params`` is a ``cpg.GaitParams`` or a mapping of the ten parameters;
-    ``terrain`` defaults to Poisson boxes of ``obstacle_height_m`` around the origin.
+    ``terrain`` defaults to Poisson boxes of ``obstacle_height_m`` around the origin;
+    ``terrain_path`` (a ``sim.world.paths.Path`` in the start frame) is the path that a
+    ``boards`` or ``ramp_along_path`` terrain is laid along (the GA's: the desired arc).
     """
 
     params: Any
@@ -261,6 +263,7 @@ class RolloutConfig:
     duration_s: float = 10.0
     seed: int = 0
     terrain: TerrainConfig | None = None
+    terrain_path: Any = None
     trajectory_rate_hz: float = 20.0
     control_period_steps: int = 1
     sim: SimSettings = SimSettings()
@@ -335,7 +338,7 @@ def run_rollout(config: RolloutConfig) -> RolloutResult:
     rows: list[tuple[float, float, float, float]] = []
     failure: str | None = None
     try:
-        world.rebuild(make_terrain(config.terrain_config()))
+        world.rebuild(make_terrain(config.terrain_config(), config.terrain_path))
         world.start(_as_params(config.params), config.formulation, (0.0, 0.0), 0.0)
         failure = _rollout_ticks(world, rows, config)
     except world.cpg_module.CPGDivergenceError:

@@ -30,6 +30,7 @@ def _tables(config: Path) -> dict:
 
 EVALUATE_CONFIGS = [c for c in CONFIGS if "evaluate" in _tables(c)]
 RL_CONFIGS = [c for c in CONFIGS if "rl" in _tables(c)]
+GA_CONFIGS = [c for c in CONFIGS if "ga" in _tables(c)]
 
 
 @pytest.mark.parametrize("config", EVALUATE_CONFIGS, ids=[c.name for c in EVALUATE_CONFIGS])
@@ -55,10 +56,22 @@ def test_every_shipped_rl_config_reads(config):
         RLConfig.from_dict({**table, "updatez": 3})
 
 
+@pytest.mark.parametrize("config", GA_CONFIGS, ids=[c.name for c in GA_CONFIGS])
+def test_every_shipped_ga_config_reads(config):
+    from gaitgraph.ga_config import ga_settings, read_ga_config
+    from training.ga_run import ga_config
+    from training.rollouts import family_configs
+
+    for formulation in ("proposed", "legacy"):
+        chosen = ga_settings(read_ga_config(config), formulation)
+        family_configs(ga_config(formulation, **chosen["config"]).terrains)  # valid fields
+
+
 def test_every_config_file_is_one_a_reader_checks():
     assert {c.name for c in EVALUATE_CONFIGS} >= {"paper.toml", "quick.toml", "faults.toml"}
-    assert set(EVALUATE_CONFIGS) | set(RL_CONFIGS) == set(CONFIGS)
+    assert set(EVALUATE_CONFIGS) | set(RL_CONFIGS) | set(GA_CONFIGS) == set(CONFIGS)
     assert not set(EVALUATE_CONFIGS) & set(RL_CONFIGS)
+    assert not (set(EVALUATE_CONFIGS) | set(RL_CONFIGS)) & set(GA_CONFIGS)
 
 
 @pytest.mark.parametrize(

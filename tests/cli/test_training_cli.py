@@ -141,3 +141,14 @@ def test_an_interrupt_before_the_first_checkpoint_says_to_run_again(tmp_path):
     assert f"generations 0..4 done, checkpoint {checkpoint}; resume with:" in message
     assert message.endswith("--resume")
     assert "no new generation done" in ga_interrupted_message([], checkpoint, [*argv, "--resume"])
+
+
+def test_train_ga_reads_a_config_and_refuses_a_bad_key(cli_main, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[ga]\npopulations = 3\n")
+    code, _, err = cli_main("train", "ga", "--cpg", "proposed", "--config", str(bad))
+    assert code == 2 and "populations" in err and len(err.strip().splitlines()) == 1
+    bad.write_text('[ga.terrains.boards]\nkind = "boards"\nobstacle_height_m = 0.1\n')
+    code, _, err = cli_main("train", "ga", "--cpg", "proposed", "--config", str(bad),
+                            "--out", str(tmp_path / "m.csv"))  # fmt: skip
+    assert code == 2 and "terrains.boards" in err and not (tmp_path / "m.csv").exists()
