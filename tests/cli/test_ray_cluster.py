@@ -12,6 +12,7 @@ its ``ray start`` commands made and any process naming its temp dir, never ``ray
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import secrets
@@ -31,6 +32,8 @@ pytestmark = pytest.mark.ray_cluster
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 NODE_IP = "127.0.0.2"
+#: Ray's message when a node's raylet did not register within its fixed 30 s
+RAY_START_TIMEOUT = "The current node timed out during startup"
 #: seconds a driver tries to reach the GCS before giving up (Ray's default is 20)
 FAIL_FAST = {"RAY_gcs_server_port_wait_time_s": "2"}
 
@@ -44,6 +47,14 @@ def _free_ports(count: int) -> list[int]:
     finally:
         for s in sockets:
             s.close()
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` exists and is not a zombie (a killed child not yet reaped)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 def _processes_naming(text: str) -> list[int]:
@@ -77,7 +88,7 @@ def _stop(groups: list[int], temp_dir: str) -> list[int]:
                             pids.add(int(entry.name))
                     except OSError:
                         continue
-        return sorted(pids)
+        return sorted(pid for pid in pids if _running(pid))
 
     for signum, grace_s in ((signal.SIGTERM, 2.0), (signal.SIGKILL, 5.0)):
         for pid in alive():
@@ -91,9 +102,10 @@ def _stop(groups: list[int], temp_dir: str) -> list[int]:
     return alive()
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """(address, env with the cluster's token, temp dir) of a two-node cluster."""
+@contextlib.contextmanager
+def two_node_cluster():
+    """(address, env with the cluster's token, temp dir) of a two-node cluster, stopped
+    on leaving."""
     pytest.importorskip("ray")
     try:
         with socket.socket() as s:
@@ -108,27 +120,35 @@ def cluster():
     port, client, dash, agent_head, agent_node = _free_ports(5)
     common = [str(BIN / "ray"), "start", f"--node-ip-address={NODE_IP}", "--num-cpus=1",
               f"--temp-dir={temp_dir}", "--disable-usage-stats",
-              "--object-store-memory=100000000"]  # fmt: skip
+              "--object-store-memory=100000000", "--include-log-monitor=false"]  # fmt: skip
     commands = [
         [*common, "--head", f"--port={port}", "--include-dashboard=false",
          f"--ray-client-server-port={client}", f"--dashboard-port={dash}",
          f"--dashboard-agent-listen-port={agent_head}"],
         [*common, f"--address={NODE_IP}:{port}", f"--dashboard-agent-listen-port={agent_node}"],
     ]  # fmt: skip
-    groups: list[int] = []
+    starts: list[subprocess.Popen] = []
     try:
-        for command in commands:
-            # its own session: every daemon it leaves behind is in this process group
-            started = subprocess.Popen(
-                command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                start_new_session=True,
-            )  # fmt: skip
-            groups.append(started.pid)
-            stdout, stderr = started.communicate(timeout=120)
-            assert started.returncode == 0, stdout[-2000:] + stderr[-2000:]
+        for i, command in enumerate(commands):
+            log = Path(temp_dir) / f"ray_start_{i}.log"  # a file: the daemons outlive it
+            with open(log, "w") as fh:
+                # its own session: every daemon it leaves behind is in this process group
+                starts.append(subprocess.Popen(command, env=env, stdout=fh, stderr=fh,
+                                               start_new_session=True))  # fmt: skip
+            # a hang guard: a start takes 8-25 s here, minutes when the 2 cores are crowded
+            code = starts[-1].wait(timeout=300)
+            if code != 0 and RAY_START_TIMEOUT in log.read_text():
+                # Ray's own fixed 30 s for a raylet to register (ray._private.node): on a
+                # crowded machine (load average > 12 on the 2 cores) it can run out
+                pytest.skip(f"ray start: {RAY_START_TIMEOUT} (the machine is overloaded)")
+            assert code == 0, log.read_text()[-3000:]
         yield f"{NODE_IP}:{port}", env, temp_dir
     finally:
-        left = _stop(groups, temp_dir)
+        left = _stop([p.pid for p in starts], temp_dir)
+        for start in starts:  # reap them (a killed child stays a zombie until waited for)
+            if start.poll() is None:
+                start.kill()
+            start.wait()
         shutil.rmtree(temp_dir, ignore_errors=True)
         assert not left, f"processes of the test cluster still alive: {left}"
 
@@ -144,8 +164,7 @@ def _lines(folder: Path) -> list[str]:
     return sorted((folder / "episodes.jsonl").read_text().splitlines())
 
 
-def test_two_nodes_joined(cluster):
-    address, env, _ = cluster
+def _check_two_nodes(address: str, env: dict) -> None:
     script = (
         f"import ray; ray.init(address={address!r}, log_to_driver=False); "
         "print(sum(n['Alive'] for n in ray.nodes()), ray.cluster_resources()['CPU'])"
@@ -156,10 +175,7 @@ def test_two_nodes_joined(cluster):
     assert r.stdout.split()[-2:] == ["2", "2.0"]
 
 
-def test_evaluate_and_a_ga_generation_through_the_address_equal_the_serial_runs(
-    cluster, tmp_path, cli_main
-):
-    address, env, _ = cluster
+def _check_runs_equal_the_serial_runs(address: str, env: dict, tmp_path: Path, cli_main):
     path = tmp_path / "short.csv"
     path.write_text("x,y\n0,0\n0.5,0.02\n1.0,0.08\n1.5,0.18\n")
     # the quick protocol (configs/quick.toml), cut to 4 short episodes
@@ -196,11 +212,7 @@ def test_evaluate_and_a_ga_generation_through_the_address_equal_the_serial_runs(
     assert provenance["executor"] == "ray"
 
 
-@pytest.mark.parametrize("mode", ["unset", "another-token"])
-def test_a_process_without_the_clusters_token_gets_one_line_saying_what_to_do(
-    cluster, tmp_path, mode
-):
-    address, env, _ = cluster
+def _check_refused(address: str, env: dict, tmp_path: Path, mode: str) -> None:
     env = {k: v for k, v in env.items() if not k.startswith("RAY_AUTH")} | FAIL_FAST
     if mode == "another-token":
         other = tmp_path / "other_token"
@@ -210,7 +222,7 @@ def test_a_process_without_the_clusters_token_gets_one_line_saying_what_to_do(
     else:  # the issue's case: RAY_AUTH_MODE not set (and no ~/.ray/auth_token to fall back on)
         env |= {"HOME": str(tmp_path)}
         todo = ["token authentication", "RAY_AUTH_MODE=token", "ray get-auth-token"]
-    out = tmp_path / "refused"
+    out = tmp_path / f"refused_{mode}"
     r = _gaitgraph(["evaluate", "--controllers", "baseline", "--paths", "1", "--terrains",
                     "flat", "--executor", "ray", "--ray-address", address, "--out", str(out)],
                    env, timeout=120)  # fmt: skip
@@ -221,3 +233,15 @@ def test_a_process_without_the_clusters_token_gets_one_line_saying_what_to_do(
     assert all(words in ours[0] for words in todo), ours[0]
     assert "docs/evaluation.md" in ours[0]
     assert not out.exists()  # nothing written: the same command works once fixed
+
+
+def test_a_cluster_started_by_ray_start_runs_evaluate_and_the_ga_as_serial_runs_do(
+    tmp_path, cli_main
+):
+    """One test, one cluster: pytest-xdist would start a cluster per worker for a
+    module-scoped fixture shared by several tests."""
+    with two_node_cluster() as (address, env, _temp_dir):
+        _check_two_nodes(address, env)
+        _check_runs_equal_the_serial_runs(address, env, tmp_path, cli_main)
+        for mode in ("unset", "another-token"):
+            _check_refused(address, env, tmp_path, mode)
