@@ -153,7 +153,13 @@ def two_node_cluster():
         assert not left, f"processes of the test cluster still alive: {left}"
 
 
-def _gaitgraph(args: list[str], env: dict, timeout: float = 180):
+#: a hang guard for each command, not a budget: on the crowded 2-core machine (load
+#: average 12) the 4-episode evaluation through the cluster alone has taken 83 s; this
+#: whole test 43 s at load average 8
+HANG_GUARD_S = 600
+
+
+def _gaitgraph(args: list[str], env: dict, timeout: float = HANG_GUARD_S):
     return subprocess.run(
         [str(BIN / "gaitgraph"), *args], env=env, capture_output=True, text=True,
         timeout=timeout, cwd=ROOT,
@@ -170,7 +176,7 @@ def _check_two_nodes(address: str, env: dict) -> None:
         "print(sum(n['Alive'] for n in ray.nodes()), ray.cluster_resources()['CPU'])"
     )
     r = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
-                       timeout=120)  # fmt: skip
+                       timeout=HANG_GUARD_S)  # fmt: skip
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.split()[-2:] == ["2", "2.0"]
 
@@ -225,7 +231,7 @@ def _check_refused(address: str, env: dict, tmp_path: Path, mode: str) -> None:
     out = tmp_path / f"refused_{mode}"
     r = _gaitgraph(["evaluate", "--controllers", "baseline", "--paths", "1", "--terrains",
                     "flat", "--executor", "ray", "--ray-address", address, "--out", str(out)],
-                   env, timeout=120)  # fmt: skip
+                   env, timeout=HANG_GUARD_S)  # fmt: skip
     assert r.returncode == 2, r.stderr[-3000:]
     ours = [line for line in r.stderr.splitlines() if line.startswith("gaitgraph:")]
     assert len(ours) == 1 and "Traceback" not in r.stderr
