@@ -1,9 +1,11 @@
 """Standard network files: BIF and UAI readers, a UAI writer, and shipped networks.
 
 ``read_graph(path)`` picks the reader from the suffix (``.bif``, ``.uai``, either with
-``.gz``); ``load_network(name)`` reads a network shipped in ``pgm/data`` (``"asia"``,
-``"alarm"``). Malformed files raise :class:`FormatError` (a ``SpecError``) naming the
-file and line. Nothing is evaluated or unpickled.
+``.gz``); ``read_evidence`` / ``read_result`` / ``write_result`` handle the UAI
+competition's ``.evid``, ``.MAR``, ``.PR`` and ``.MAP`` files; ``load_network(name)``
+reads a network shipped in ``pgm/data`` (``"asia"``, ``"alarm"``). Malformed files
+raise :class:`FormatError` (a ``SpecError``) naming the file and line. Nothing is
+evaluated or unpickled.
 """
 
 from __future__ import annotations
@@ -15,19 +17,41 @@ from pgm.errors import SpecError
 from pgm.formats.bif import parse_bif, read_bif
 from pgm.formats.errors import FormatError
 from pgm.formats.uai import format_uai, parse_uai, read_uai, write_uai
+from pgm.formats.uai_evidence import (
+    evidence_by_name,
+    format_evidence,
+    parse_evidence,
+    read_evidence,
+)
+from pgm.formats.uai_results import (
+    UaiResult,
+    format_result,
+    parse_result,
+    read_result,
+    write_result,
+)
 from pgm.graph import FactorGraph
 
 __all__ = [
     "NETWORKS",
     "FormatError",
+    "UaiResult",
+    "evidence_by_name",
+    "format_evidence",
+    "format_result",
     "format_uai",
     "load_network",
     "network_format",
     "parse_bif",
+    "parse_evidence",
+    "parse_result",
     "parse_uai",
     "read_bif",
+    "read_evidence",
     "read_graph",
+    "read_result",
     "read_uai",
+    "write_result",
     "write_uai",
 ]
 

@@ -7,6 +7,11 @@ unobserved ``v``, and log Z = log Σ_x exp(Σ_f φ_f(x, e)) (for a Bayesian netw
 log P(e); with no evidence, 0). The joint is never built, and the elimination is costed
 and refused beyond ``memory_budget`` before it starts, like ``exact``.
 
+``method="contract"`` computes the same exact answers by tensor-network contraction
+(:mod:`pgm.infer.tensor_network`): an optimised contraction tree and BLAS products, the
+marginals by one backward pass; much faster where cliques are large (the UAI
+benchmarks). Its memory budget counts every intermediate tensor it keeps.
+
 ``method="sample"`` gives the seeded Monte-Carlo estimate instead: marginals are the
 frequencies of ``num_samples`` exact ancestral draws (Gibbs draws when the elimination
 is beyond ``memory_budget``; ``stats["sampler"]`` says which), and log Z is an importance-sampling
@@ -32,12 +37,13 @@ from pgm.infer.budget import DEFAULT_MEMORY_BUDGET, check_budget, out_of_memory
 from pgm.infer.candidates import impossible_message
 from pgm.infer.sample import sample_tables
 from pgm.infer.sum_product import clique_marginals, eliminate
+from pgm.infer.tensor_network import contract_tables, log_z_of_tables
 from pgm.tables import LogTables, evaluate, logsumexp
 from pgm.variables import Value
 
 __all__ = ["METHODS", "Marginals", "log_partition", "marginals", "marginals_of_tables"]
 
-METHODS = ("exact", "sample")
+METHODS = ("exact", "contract", "sample")
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +55,8 @@ class Marginals:
     | probs         | name → (size,) array  | p(x_v = value_i | evidence), sums to 1       |
     | log_partition | float                 | log Z (nats); for a BN: log P(evidence)      |
     | evidence      | name → value          | the observed variables                       |
-    | method        | str                   | ``"exact"`` or ``"sample"`` (an estimate)    |
+    | method        | str                   | ``"exact"``, ``"contract"`` (both exact) or  |
+    |               |                       | ``"sample"`` (an estimate)                   |
     | stats         | mapping               | ``induced_width``, ``largest_table``, times  |
     """
 
@@ -128,12 +135,18 @@ def log_partition(
     evidence: Mapping[str, Value] | None = None,
     *,
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
+    method: str = "exact",
 ) -> float:
     """log Z = log Σ_x exp(Σ_f φ_f(x, evidence)) over the unobserved variables (nats).
 
     ``-inf`` when the evidence has probability zero (no error: log 0 is the answer).
+    ``method``: ``"exact"`` (variable elimination) or ``"contract"`` (tensor network).
     """
+    if method not in ("exact", "contract"):
+        raise SpecError(f"unknown log_partition method {method!r}; known methods: exact, contract")
     tables = evaluate(graph, context).observe(graph.evidence_indices(evidence))
+    if method == "contract":
+        return log_z_of_tables(graph, tables, memory_budget)[0]
     order = graph.elimination_order(tables.observed_set)
     cost = check_budget("log_partition", tables, order, 1, memory_budget, graph)
     try:
@@ -158,7 +171,14 @@ def marginals_of_tables(
     observed = tables.observed_set
     free = [v for v in range(len(tables.sizes)) if v not in observed]
     probs: dict[int, np.ndarray] = {}
-    if method == "exact":
+    if method == "contract":
+        result = contract_tables(graph, tables, memory_budget)
+        if not np.isfinite(result.log_z):
+            raise ImpossibleEvidenceError(impossible_message(graph, tables))
+        probs = {v: p for v, p in enumerate(result.probs) if p is not None}
+        log_z = result.log_z
+        stats = dict(result.stats)
+    elif method == "exact":
         cost = check_budget("marginals", tables, order, 1, memory_budget, graph)
         try:
             elim = eliminate(tables, order)

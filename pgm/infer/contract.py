@@ -1,0 +1,298 @@
+"""Exact log Z and all marginals by contracting the tables along a contraction tree, with BLAS.
+
+The forward pass contracts the tables pairwise along a
+:class:`~pgm.infer.contraction_plan.ContractionPlan` to a scalar, log Z. Each pairwise
+contraction is one batched matrix product (``numpy.matmul``, BLAS): the two tensors laid
+out as ``(batch, left, summed)`` and ``(batch, summed, right)``.
+
+**Scaling.** Tables are log-potentials; UAI's partition functions reach 10^±1000, far
+outside float64. Every tensor is held in one of two forms:
+
+- *linear*: ``values · exp(scale)`` with ``max(values) = 1``, and a bound ``lo`` with
+  every positive entry ≥ ``exp(lo)``. A step multiplies two linear tensors only when
+  ``lo_x + lo_y ≥ −700``: then every product term is ≥ 1e-304, above float64's smallest
+  normal number, so **no term underflows** and the result is as accurate as the inputs.
+  Its ``lo`` is then measured (its smallest positive entry).
+- *log*: log-values, contracted by a per-row and per-column rescaled product,
+  ``log Σ_j exp(A_ij + B_jk) = a_i + b_k + log Σ_j exp(A_ij − a_i)·exp(B_jk − b_k)``
+  (``a_i``, ``b_k`` the row and column maxima), which never overflows; it is used where
+  the linear form's guarantee does not hold, and its result returns to the linear form
+  when its own range allows.
+
+Hard zeros (−inf) are exact in both forms.
+
+The backward pass computes, for every tensor T of the tree, its *environment* O_T (the
+contraction of everything except T): O_root = 1, and for a step C = X·Y,
+O_X = contraction of O_C with Y (and O_Y likewise) — reverse-mode differentiation of Z,
+twice the forward work, on the same kernels. A leaf table F then has the clique marginal
+p(F's axes) ∝ F · O_F, and every variable's marginal is summed out of the smallest table
+that holds it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgm.infer.contraction_plan import ContractionPlan
+from pgm.tables import logsumexp
+
+__all__ = ["ContractResult", "contract_log_z", "contract_marginals", "pair_layout"]
+
+_SAFE_PRODUCT = -700.0  # nats: exp(-700) ≈ 1e-304 > float64's smallest normal (2.2e-308)
+_LINEAR_RANGE = -650.0  # a log tensor whose entries span less than this becomes linear
+_MEASURE_BELOW = -300.0  # a linear result's lo is measured once its bound drops below
+
+
+@dataclass(frozen=True, eq=False)
+class ContractResult:
+    """``log_z`` (nats; ``-inf`` when Z = 0) and, when asked, the log-marginal of every
+    variable that some table holds (``log_marginals[v]``, shape ``(sizes[v],)``,
+    normalised), ``None`` for the others. ``linear_steps`` / ``log_steps`` count the
+    pairwise contractions done in each form (forward and backward)."""
+
+    log_z: float
+    log_marginals: tuple[np.ndarray | None, ...]
+    linear_steps: int = 0
+    log_steps: int = 0
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """How two tensors meet: index groups (variable indices, in the layout's order)."""
+
+    batch: tuple[int, ...]
+    left: tuple[int, ...]
+    summed: tuple[int, ...]
+    right: tuple[int, ...]
+
+
+def pair_layout(x_axes: Sequence[int], y_axes: Sequence[int], out: set[int]) -> _Layout:
+    """Index groups of a contraction of tensors over ``x_axes`` and ``y_axes`` (private
+    indices already summed) into ``out``: in both and kept (batch), only in x (left), in
+    both and summed (summed), only in y (right)."""
+    ys, xs = set(y_axes), set(x_axes)
+    batch = tuple(a for a in x_axes if a in ys and a in out)
+    summed = tuple(a for a in x_axes if a in ys and a not in out)
+    left = tuple(a for a in x_axes if a not in ys)
+    right = tuple(a for a in y_axes if a not in xs)
+    return _Layout(batch, left, summed, right)
+
+
+@dataclass(eq=False)
+class _T:
+    """A tensor over ``axes``: linear (``values · e^scale``, entries > 0 are ≥ e^lo) or
+    log (``values`` are log-values; ``scale`` and ``lo`` unused)."""
+
+    values: np.ndarray
+    axes: tuple[int, ...]
+    linear: bool
+    scale: float = 0.0
+    lo: float = 0.0
+
+    def as_log(self) -> np.ndarray:
+        if not self.linear:
+            return self.values
+        with np.errstate(divide="ignore"):
+            return np.log(self.values) + self.scale
+
+
+def _from_log(values: np.ndarray, axes: tuple[int, ...]) -> _T:
+    """A tensor from log-values: linear when its finite entries span less than 650 nats."""
+    if values.size == 0:
+        return _T(values, axes, False)
+    top = float(np.max(values))
+    if not np.isfinite(top):  # all zero
+        return _T(values, axes, False)
+    finite = np.isfinite(values)
+    bottom = float(np.min(values, where=finite, initial=top))
+    if bottom - top < _LINEAR_RANGE:
+        return _T(values, axes, False)
+    return _T(np.exp(values - top), axes, True, top, bottom - top)
+
+
+def _prod(sizes, axes) -> int:
+    out = 1
+    for a in axes:
+        out *= sizes[a]
+    return out
+
+
+def _as3(t: np.ndarray, axes: tuple[int, ...], g0, g1, g2, sizes) -> np.ndarray:
+    """``t`` (over ``axes``) as a 3-d array over the groups ``(g0, g1, g2)``.
+
+    A pure reshape when ``axes`` already run ``g0 g1 g2``, a strided view (no copy; BLAS
+    takes transposed matrices) when they run ``g0 g2 g1``, else a transposed copy.
+    """
+    n0, n1, n2 = _prod(sizes, g0), _prod(sizes, g1), _prod(sizes, g2)
+    if axes == g0 + g1 + g2:
+        return t.reshape(n0, n1, n2)
+    if axes == g0 + g2 + g1:
+        return t.reshape(n0, n2, n1).transpose(0, 2, 1)
+    order = [axes.index(a) for a in g0 + g1 + g2]
+    return np.transpose(t, order).reshape(n0, n1, n2)
+
+
+def _lse_matmul(a3: np.ndarray, b3: np.ndarray) -> np.ndarray:
+    """``log Σ_j exp(a3[n, i, j] + b3[n, j, k])`` by a rescaled BLAS product (module doc)."""
+    if a3.shape[2] == 1:
+        return a3 + b3  # nothing summed: an outer sum, exact without exp/log
+    am = np.max(a3, axis=2, keepdims=True)
+    am[~np.isfinite(am)] = 0.0
+    bm = np.max(b3, axis=1, keepdims=True)
+    bm[~np.isfinite(bm)] = 0.0
+    c = np.matmul(np.exp(a3 - am), np.exp(b3 - bm))
+    with np.errstate(divide="ignore"):
+        np.log(c, out=c)
+    c += am
+    c += bm
+    return c
+
+
+class _Counter:
+    def __init__(self) -> None:
+        self.linear = 0
+        self.log = 0
+
+
+def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) -> _T:
+    """The contraction of ``x`` (over batch ∪ left ∪ summed) and ``y`` (over batch ∪
+    summed ∪ right), summing ``summed``, into a tensor over batch + left + right.
+
+    Within each group the axes follow the larger operand's memory order, so that it is
+    reshaped (or viewed transposed) rather than copied; only the smaller one is copied.
+    """
+    big = x if x.values.size >= y.values.size else y
+    rank = {a: i for i, a in enumerate(big.axes)}
+    batch = tuple(sorted(batch, key=rank.__getitem__))
+    summed = tuple(sorted(summed, key=rank.__getitem__))
+    xr = {a: i for i, a in enumerate(x.axes)}
+    yr = {a: i for i, a in enumerate(y.axes)}
+    left = tuple(sorted(left, key=xr.__getitem__))
+    right = tuple(sorted(right, key=yr.__getitem__))
+    out_axes = batch + left + right
+    shape = [sizes[a] for a in out_axes]
+    if x.linear and y.linear and x.lo + y.lo >= _SAFE_PRODUCT:
+        c = np.matmul(
+            _as3(x.values, x.axes, batch, left, summed, sizes),
+            _as3(y.values, y.axes, batch, summed, right, sizes),
+        )
+        top = float(np.max(c)) if c.size else 0.0
+        counter.linear += 1
+        if top > 0.0:
+            c /= top
+            lo = x.lo + y.lo - np.log(top)  # a bound; measured when it gets low
+            if lo < _MEASURE_BELOW:
+                lo = float(np.log(np.min(c, where=c > 0.0, initial=1.0)))
+            return _T(c.reshape(shape), out_axes, True, x.scale + y.scale + np.log(top), lo)
+        return _T(np.full(shape, -np.inf), out_axes, False)
+    counter.log += 1
+    c = _lse_matmul(
+        np.ascontiguousarray(_as3(x.as_log(), x.axes, batch, left, summed, sizes)),
+        np.ascontiguousarray(_as3(y.as_log(), y.axes, batch, summed, right, sizes)),
+    )
+    return _from_log(c.reshape(shape), out_axes)
+
+
+def _sum_private(t: _T, keep: set[int]) -> _T:
+    drop = tuple(i for i, a in enumerate(t.axes) if a not in keep)
+    if not drop:
+        return t
+    axes = tuple(a for a in t.axes if a in keep)
+    if t.linear:  # a sum of non-negative entries: its positive entries stay ≥ e^lo
+        v = np.sum(t.values, axis=drop)
+        top = float(np.max(v)) if v.size else 0.0
+        if top > 0.0:
+            return _T(v / top, axes, True, t.scale + np.log(top), t.lo - np.log(top))
+        return _T(np.full(v.shape, -np.inf), axes, False)
+    return _from_log(logsumexp(t.values, axis=drop), axes)
+
+
+def _log_total(t: _T) -> float:
+    """log of the sum of all entries of ``t``."""
+    if t.linear:
+        total = float(np.sum(t.values))
+        return np.log(total) + t.scale if total > 0.0 else -np.inf
+    v = t.values
+    return float(logsumexp(v, axis=tuple(range(v.ndim)))) if v.ndim else float(v)
+
+
+def _forward(plan: ContractionPlan, tables: Sequence[np.ndarray], keep: bool, counter: _Counter):
+    sizes = plan.sizes
+    nodes: list[_T | None] = [
+        _from_log(np.asarray(t, dtype=np.float64), tuple(ax)) for t, ax in zip(tables, plan.leaves)
+    ]
+    for step in plan.steps:
+        x, y = nodes[step.left], nodes[step.right]
+        out = set(step.axes)
+        x = _sum_private(x, set(y.axes) | out)
+        y = _sum_private(y, set(x.axes) | out)
+        lay = pair_layout(x.axes, y.axes, out)
+        nodes.append(_pair(x, y, lay.batch, lay.left, lay.summed, lay.right, sizes, counter))
+        if not keep:  # log Z only: inputs are no longer needed
+            nodes[step.left] = nodes[step.right] = None
+    if not nodes:
+        return 0.0, nodes
+    return _log_total(nodes[-1]), nodes
+
+
+def contract_log_z(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> ContractResult:
+    """log Σ exp(Σ tables) over every index (nats), by the forward pass alone."""
+    counter = _Counter()
+    value, _ = _forward(plan, tables, False, counter)
+    return ContractResult(value, (None,) * len(plan.sizes), counter.linear, counter.log)
+
+
+def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> ContractResult:
+    """log Z and every held variable's log-marginal, by the forward and backward passes."""
+    sizes = plan.sizes
+    counter = _Counter()
+    log_z, nodes = _forward(plan, tables, True, counter)
+    n_leaves = len(plan.leaves)
+    out: list[np.ndarray | None] = [None] * len(sizes)
+    if not nodes or not np.isfinite(log_z):
+        return ContractResult(log_z, tuple(out), counter.linear, counter.log)
+    env: list[_T | None] = [None] * len(nodes)
+    root = nodes[-1]
+    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0)
+    for s in range(len(plan.steps) - 1, -1, -1):
+        step = plan.steps[s]
+        c_id = n_leaves + s
+        o_c = env[c_id]
+        env[c_id] = None
+        x, y = nodes[step.left], nodes[step.right]
+        outset = set(step.axes)
+        x = _sum_private(x, set(y.axes) | outset)
+        y = _sum_private(y, set(x.axes) | outset)
+        lay = pair_layout(x.axes, y.axes, outset)
+        # O_X over (batch, left, summed) = Σ_right O_C[b, l, r] · Y[b, s, r]
+        env[step.left] = _pair(o_c, y, lay.batch, lay.left, lay.right, lay.summed, sizes, counter)
+        # O_Y over (batch, summed, right) = Σ_left X[b, s, l] · O_C[b, l, r]
+        env[step.right] = _pair(x, o_c, lay.batch, lay.summed, lay.left, lay.right, sizes, counter)
+        nodes[c_id] = None  # leaves stay: the marginals are read from them
+    # each variable from the smallest leaf holding it
+    best: dict[int, tuple[int, int]] = {}
+    for i, leaf in enumerate(plan.leaves):
+        size = int(np.prod([sizes[a] for a in leaf], dtype=np.int64))
+        for a in leaf:
+            if a not in best or size < best[a][1]:
+                best[a] = (i, size)
+    by_leaf: dict[int, list[int]] = {}
+    for v, (i, _) in best.items():
+        by_leaf.setdefault(i, []).append(v)
+    for i, variables in by_leaf.items():
+        leaf, o = nodes[i], env[i]
+        axes = leaf.axes
+        # lay the environment over the leaf's axes (constant along its private ones)
+        shape = [sizes[a] if a in o.axes else 1 for a in axes]
+        order = [o.axes.index(a) for a in axes if a in o.axes]
+        o_log = o.as_log()
+        o_full = np.transpose(o_log, order).reshape(shape) if o_log.ndim else o_log
+        joint = leaf.as_log() + o_full
+        for v in variables:
+            drop = tuple(k for k, a in enumerate(axes) if a != v)
+            lm = logsumexp(joint, axis=drop) if drop else joint
+            out[v] = lm - logsumexp(lm, axis=0)
+    return ContractResult(log_z, tuple(out), counter.linear, counter.log)

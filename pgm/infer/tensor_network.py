@@ -1,0 +1,196 @@
+"""Exact inference on a graph's (conditioned) tables by tensor-network contraction.
+
+Glue between :class:`~pgm.tables.LogTables` and the contraction kernels: the tables
+with an empty scope (fully observed) are constants of log Z; the others are the
+network's leaves. The contraction tree (:func:`~pgm.infer.contraction_plan.plan_contraction`)
+depends on the scopes only, so it is cached on the graph per evidence pattern; the
+memory it needs is checked against the budget before anything is allocated.
+
+| function                | answers                               | kernel                 |
+|-------------------------|---------------------------------------|------------------------|
+| :func:`contract_tables` | log Z, every free variable's marginal | ``contract``           |
+| :func:`log_z_of_tables` | log Z                                 | its forward pass alone |
+| :func:`map_of_tables`   | the MAP value and one assignment      | ``contract_map``       |
+
+BLAS runs single-threaded inside these calls (``threadpoolctl``): on a shared machine a
+multi-threaded BLAS on small matrices was up to 80× slower in our measurements, and one
+thread makes the sums' rounding the same on every machine.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pgm.errors import MemoryBudgetError
+from pgm.graph import FactorGraph
+from pgm.infer.contract import contract_log_z, contract_marginals
+from pgm.infer.contract_map import contract_map
+from pgm.infer.contraction_plan import ContractionPlan, plan_contraction
+from pgm.tables import LogTables
+
+__all__ = [
+    "ContractedMarginals",
+    "contract_tables",
+    "contraction_bytes",
+    "log_z_of_tables",
+    "map_of_tables",
+    "plan_of_tables",
+]
+
+BYTES_PER_ENTRY = 8
+
+
+@dataclass(frozen=True, eq=False)
+class ContractedMarginals:
+    """``log_z`` (nats) and ``probs[v]`` (p(x_v | e), shape ``(sizes[v],)``) for every
+    unobserved variable ``v`` (uniform for one in no table), ``None`` for observed ones."""
+
+    log_z: float
+    probs: tuple[np.ndarray | None, ...]
+    stats: dict[str, Any]
+
+
+def _network(tables: LogTables):
+    """The leaves (tables with a scope), their arrays, and the constant of log Z: the
+    fully observed tables, plus log(size) for each free variable in no table (it
+    multiplies Z by its number of values)."""
+    leaves, arrays = [], []
+    constant = 0.0
+    for axes, t in zip(tables.axes, tables.tables):
+        if axes:
+            leaves.append(axes)
+            arrays.append(t)
+        else:
+            constant += float(t)
+    held = {a for axes in leaves for a in axes}
+    observed = tables.observed_set
+    for v, size in enumerate(tables.sizes):
+        if v not in held and v not in observed:
+            constant += float(np.log(size))
+    return leaves, arrays, constant
+
+
+def plan_of_tables(graph: FactorGraph | None, tables: LogTables) -> ContractionPlan:
+    """The contraction tree of ``tables`` (cached on ``graph`` per observed set)."""
+    leaves, _, _ = _network(tables)
+
+    def compute() -> ContractionPlan:
+        return plan_contraction(tables.sizes, leaves)
+
+    if graph is None:
+        return compute()
+    return graph.memo(("contraction plan", tables.observed_set), compute)
+
+
+def contraction_bytes(plan: ContractionPlan, marginals: bool) -> int:
+    """Bytes a contraction along ``plan`` holds at most at once (an upper bound).
+
+    log Z: the live tensors never exceed every intermediate together, and a step adds
+    two laid-out copies of its operands; marginals keep every forward tensor for the
+    backward pass and add the environments, at most as many again.
+    """
+    temporaries = 3 * plan.largest
+    held = plan.total_entries * (2 if marginals else 1)
+    return BYTES_PER_ENTRY * (held + temporaries)
+
+
+def _check(who: str, plan: ContractionPlan, budget: int, marginals: bool) -> int:
+    need = contraction_bytes(plan, marginals)
+    if need > budget:
+        raise MemoryBudgetError(
+            f"{who}: contraction at width {plan.width:.1f} (largest tensor "
+            f"{plan.largest} entries, {len(plan.steps)} steps) would hold "
+            f"{need / 1e9:.3g} GB, above the memory budget of {budget / 1e9:.3g} GB; "
+            f"raise memory_budget, or use an approximate method (sample)",
+            int(round(plan.width)),
+            plan.largest,
+            need,
+            budget,
+        )
+    return need
+
+
+def _single_thread():
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def contract_tables(
+    graph: FactorGraph | None, tables: LogTables, memory_budget: int
+) -> ContractedMarginals:
+    """log Z and the marginals of every unobserved variable of ``tables`` (exact)."""
+    t0 = time.perf_counter()
+    plan = plan_of_tables(graph, tables)
+    need = _check("marginals", plan, memory_budget, True)
+    t1 = time.perf_counter()
+    leaves, arrays, constant = _network(tables)
+    with _single_thread():
+        result = contract_marginals(plan, arrays)
+    observed = tables.observed_set
+    probs: list[np.ndarray | None] = []
+    for v, size in enumerate(tables.sizes):
+        if v in observed:
+            probs.append(None)
+        elif result.log_marginals[v] is None:
+            probs.append(np.full(size, 1.0 / size))
+        else:
+            p = np.exp(result.log_marginals[v])
+            probs.append(p / p.sum())
+    stats = _stats(plan, need, t0, t1, result)
+    return ContractedMarginals(result.log_z + constant, tuple(probs), stats)
+
+
+def log_z_of_tables(
+    graph: FactorGraph | None, tables: LogTables, memory_budget: int
+) -> tuple[float, dict]:
+    """log Z of ``tables`` (nats; ``-inf`` when zero) and the contraction's stats."""
+    t0 = time.perf_counter()
+    plan = plan_of_tables(graph, tables)
+    need = _check("log_partition", plan, memory_budget, False)
+    t1 = time.perf_counter()
+    _, arrays, constant = _network(tables)
+    with _single_thread():
+        result = contract_log_z(plan, arrays)
+    return result.log_z + constant, _stats(plan, need, t0, t1, result)
+
+
+def map_of_tables(
+    graph: FactorGraph | None, tables: LogTables, memory_budget: int
+) -> tuple[float, np.ndarray, dict]:
+    """The MAP log value (nats, Σ of every table) and its value indices ``(n,)`` over all
+    variables (observed ones at their values), by max-product contraction."""
+    t0 = time.perf_counter()
+    plan = plan_of_tables(graph, tables)
+    need = _check("map", plan, memory_budget, False)
+    t1 = time.perf_counter()
+    _, arrays, constant = _network(tables)
+    result = contract_map(plan, arrays)
+    indices = tables.full_indices(np.array(result.assignment, dtype=np.intp))[0]
+    stats = {
+        "optimiser": plan.optimiser,
+        "width": plan.width,
+        "largest_table": plan.largest,
+        "bytes_bound": need,
+        "plan_ms": (t1 - t0) * 1e3,
+        "contract_ms": (time.perf_counter() - t1) * 1e3,
+    }
+    return result.log_value + constant, indices, stats
+
+
+def _stats(plan: ContractionPlan, need: int, t0: float, t1: float, result) -> dict[str, Any]:
+    return {
+        "optimiser": plan.optimiser,
+        "width": plan.width,
+        "largest_table": plan.largest,
+        "steps": len(plan.steps),
+        "bytes_bound": need,
+        "linear_steps": result.linear_steps,
+        "log_steps": result.log_steps,
+        "plan_ms": (t1 - t0) * 1e3,
+        "contract_ms": (time.perf_counter() - t1) * 1e3,
+    }
