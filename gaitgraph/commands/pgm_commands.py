@@ -174,12 +174,30 @@ def _parse_options(items: tuple[str, ...]) -> dict[str, Any]:
 @click.option("--particle-weights", default=None, metavar="W,...", help="Weights of the particles.")
 @_evidence_option
 @click.option(
+    "--evidence-file",
+    "evidence_file",
+    type=click.Path(dir_okay=False),
+    default=None,
+    metavar="FILE.evid",
+    help="UAI evidence file (plain 'n v1 x1 ...' or one-sample '1 n v1 x1 ...'): "
+    "variable and value indices. Answers as a UAI task (JSON adds method and exact).",
+)
+@click.option(
     "--query",
-    type=click.Choice(["map", "marginals"]),
+    type=click.Choice(["map", "marginals", "pr"]),
     default="map",
     show_default=True,
     help="map: the top-k assignments; marginals: p(x | evidence) of every unobserved "
-    "variable and log Z (--backend exact, or sample for a Monte-Carlo estimate).",
+    "variable and log Z (--backend exact, or sample for a Monte-Carlo estimate); "
+    "pr: log Z (nats) and log10 Z, as a UAI task.",
+)
+@click.option(
+    "--write-result",
+    "write_result",
+    type=click.Path(dir_okay=False),
+    default=None,
+    metavar="FILE",
+    help="Write the answer in the UAI competition's format (.MAR, .PR or .MAP).",
 )
 @_option_option
 @json_option
@@ -191,20 +209,33 @@ def infer(
     contexts: tuple[str, ...],
     particle_weights: str | None,
     evidence_items: tuple[str, ...],
+    evidence_file: str | None,
     query: str,
+    write_result: str | None,
     options: tuple[str, ...],
     as_json: bool,
 ) -> None:
     """Most probable assignments of a factor graph at a context, best first (or marginals).
 
     elapsed_ms is the wall time of one inference call (factor networks + search), timed
-    after one untimed warm-up call so that it excludes first-call costs.
+    after one untimed warm-up call so that it excludes first-call costs. With
+    --evidence-file, --write-result or --query pr the query is a UAI task, answered by
+    exact tensor-network contraction in one timed call (no warm-up).
     """
     import pgm
 
     graph = load_cli_graph(graph_name, weights)
     context = _parse_contexts(contexts, particle_weights)
     evidence = parse_evidence(evidence_items, graph)
+    if evidence_file is not None or write_result is not None or query == "pr":
+        from gaitgraph.uai_query import evidence_indices, run_uai_query
+
+        if contexts or graph.contexts:
+            raise UserError("a UAI task takes a graph of tables without context inputs")
+        observed = evidence_indices(graph, evidence, evidence_file)
+        parsed = _parse_options(options)
+        run_uai_query(graph, query, observed, backend, top_k, parsed, write_result, as_json)
+        return
     if query == "marginals":
         _print_marginals(graph, context, evidence, backend, _parse_options(options), as_json)
         return
