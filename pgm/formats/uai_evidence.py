@@ -34,7 +34,7 @@ def parse_evidence(text: str, source: str = "<string>") -> dict[int, int]:
         parts = line.split()
         words += parts
         lines += [number] * len(parts)
-    last_line = max(1, text.count("\n") + 1)
+    last_line = max(1, len(text.splitlines()))
 
     def line_of(pos: int) -> int:
         return lines[pos] if pos < len(lines) else last_line
@@ -47,15 +47,16 @@ def parse_evidence(text: str, source: str = "<string>") -> dict[int, int]:
         return {}
     if len(numbers) % 2 == 1:  # plain: n, then n pairs
         start, count = 1, numbers[0]
-    else:  # one-sample: a sample count, n, then n pairs
-        if numbers[0] != 1:
-            raise FormatError(
-                source,
-                line_of(0),
-                f"{numbers[0]} evidence samples given; one query takes one (a sample count "
-                f"of 1, or the plain form 'n v1 x1 ...')",
-            )
+    elif numbers[0] == 1:  # one-sample: a sample count of 1, n, then n pairs
         start, count = 2, numbers[1]
+    else:  # even length without a sample count of 1: a broken plain file (or samples)
+        raise FormatError(
+            source,
+            line_of(len(words) - 1),
+            f"{numbers[0]} observed variables announced, which needs {2 * numbers[0]} "
+            f"numbers after the count; the file has {len(numbers) - 1} (a one-sample file "
+            f"starts with a sample count of 1; files of several samples are not supported)",
+        )
     pairs = numbers[start:]
     if len(pairs) != 2 * count:
         raise FormatError(

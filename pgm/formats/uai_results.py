@@ -69,7 +69,7 @@ class _Words:
             parts = line.split()
             self.words += parts
             self.lines += [number] * len(parts)
-        self.last_line = max(1, text.count("\n") + 1)
+        self.last_line = max(1, len(text.splitlines()))
         self.source = source
         self.pos = 0
 
