@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 from pgm_test_helpers import brute_force_joint, random_evidence
 
-from pgm import FactorGraph, ImpossibleEvidenceError, MemoryBudgetError, TabularFactor, Variable
-from pgm import evaluate, log_partition, marginals
+from pgm import (
+    FactorGraph,
+    ImpossibleEvidenceError,
+    MemoryBudgetError,
+    TabularFactor,
+    Variable,
+    evaluate,
+    log_partition,
+    marginals,
+)
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
 from pgm.infer.contraction_plan import plan_contraction
@@ -71,7 +79,9 @@ def _grid(n: int, coupling: float, zeros: bool = False) -> FactorGraph:
 
 
 @pytest.mark.parametrize(
-    ("coupling", "zeros"), [(0.5, False), (400.0, False), (60.0, True)], ids=["soft", "huge", "zeros"]
+    ("coupling", "zeros"),
+    [(0.5, False), (400.0, False), (60.0, True)],
+    ids=["soft", "huge", "zeros"],
 )
 def test_both_numeric_forms_agree_with_variable_elimination(coupling, zeros):
     # huge couplings push tensors beyond float64's range: the log form must take over
