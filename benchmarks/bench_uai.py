@@ -5,8 +5,8 @@
 
 Every model ``DIR/X.uai`` (or ``X.uai.gz``) with its evidence ``X.uai.evid`` and
 reference ``X.uai.<TASK>`` runs in a subprocess of its own, killed at ``--time-limit``
-seconds (default 20: the UAI short limit) and held to ``--max-memory-gb`` of address
-space (default 8). The child reads the model, answers the task with
+seconds after its imports (default 20: the UAI short limit) and held to
+``--max-memory-gb`` of address space (default 8). The child reads the model, answers the task with
 ``pgm.infer.uai_task.solve`` (exact contraction within ``--memory-budget``, default
 8 GB), and compares the answer with the reference:
 
@@ -23,9 +23,14 @@ log Z), built from our tables (:func:`pgm.interop_pyagrum.to_pyagrum_mrf`: pyAgr
 threadpoolctl inside ``pgm``; ``OPENBLAS_NUM_THREADS=1`` and pyAgrum's thread count 1).
 
 Columns: ``answered`` (yes / timeout / refused: beyond the memory budget / error),
-errors, ``solve_s`` (inference after reading), ``read_s``, ``wall_s`` (the whole child:
-interpreter start, imports, reading, inference; the limit applies to it), ``peak_mb``
-(the child's peak resident set, ``ru_maxrss``), ``method``. Writes
+errors, ``solve_s`` (inference after reading), ``read_s``, ``wall_s`` (the child from
+the moment its imports are done, which it says on its stdout: reading, building, solving,
+comparing, exiting; the limit applies to it), ``startup_s`` (interpreter start and the
+imports, torch's among them: a fixed cost of the machine, seconds when it is loaded),
+``peak_mb``
+(the child's peak resident set, ``ru_maxrss``), ``load`` (the machine's 1-minute load
+average when the child ended: timings on a shared machine are only comparable at
+similar load), ``method``. Writes
 ``OUT/uai_<task>[_<dir name>].md`` (per problem and per family) and ``.csv``.
 
 Without arguments (as ``make bench`` runs it): the committed subset
@@ -174,28 +179,50 @@ def run_one(model: Path, task: str, engine: str, args) -> dict:
         "--memory-budget",
         str(args.memory_budget),
     ]
-    t0 = time.perf_counter()
+    started = time.perf_counter()
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=limit,
+    )
+    # the limit runs from the child's "ready" (its imports done: the interpreter and
+    # torch's import are a fixed cost of the machine, not of the problem)
+    ready = proc.stdout.readline()
+    t0 = time.perf_counter()
+    startup = t0 - started
+    if not ready.startswith("ready"):
+        proc.kill()
+        out, err = proc.communicate()
+        tail = ((err or "").strip().splitlines() or ["no output"])[-1][:160]
+        return {"answered": "error", "startup_s": startup, "note": tail}
     try:
-        done = subprocess.run(
-            cmd,
-            capture_output=True,
-            text=True,
-            timeout=args.time_limit,
-            env=env,
-            preexec_fn=limit,
-        )
+        stdout, stderr = proc.communicate(timeout=args.time_limit)
     except subprocess.TimeoutExpired:
-        return {"answered": "timeout", "wall_s": time.perf_counter() - t0}
+        proc.kill()
+        proc.communicate()
+        return {
+            "answered": "timeout",
+            "wall_s": time.perf_counter() - t0,
+            "startup_s": startup,
+            "load": os.getloadavg()[0],
+        }
+
     wall = time.perf_counter() - t0
+    load = os.getloadavg()[0]
     after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    lines = [x for x in done.stdout.splitlines() if x.startswith("{")]
-    if done.returncode != 0 or not lines:
-        tail = (done.stderr.strip().splitlines() or ["no output"])[-1][:160]
+    lines = [x for x in stdout.splitlines() if x.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = (stderr.strip().splitlines() or ["no output"])[-1][:160]
         kind = "refused" if "memory budget" in tail else "error"
-        return {"answered": kind, "wall_s": wall, "note": tail}
+        return {"answered": kind, "wall_s": wall, "load": load, "note": tail}
     row = json.loads(lines[-1])
     row["wall_s"] = wall
+    row["startup_s"] = startup
+    row["load"] = load
     # ru_maxrss of the children so far (kB): the largest child, hence a lower bound for
     # this one when an earlier child was larger; the child's own figure is exact
     row["peak_mb"] = row.pop("own_peak_kb", max(after, before)) / 1e3
@@ -217,7 +244,9 @@ FIELDS = [
     "solve_s",
     "read_s",
     "wall_s",
+    "startup_s",
     "peak_mb",
+    "load",
     "method",
     "note",
 ]
@@ -287,6 +316,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--engine", default="pgm", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child is not None:
+        import numpy  # noqa: F401  (the imports before "ready": see run_one)
+
+        import pgm  # noqa: F401
+
+        if args.engine == "pyagrum":
+            import pyagrum  # noqa: F401
+        print("ready", flush=True)
         try:
             row = child(args.child, args.task, args.engine, args.memory_budget)
         except ValueError as exc:  # pgm's bad-input and budget errors: one line

@@ -36,10 +36,12 @@ __all__ = ["ContractionPlan", "Step", "plan_contraction", "plan_from_ssa"]
 # enough for it to finish in well under a second (opt_einsum's cost is ~ tensors² each)
 _RANDOM_GREEDY_TRIES = 32
 _ENTRY_COST = 500
-# seconds per unit of ``work`` and per leaf of one greedy trial (development machine):
-# the randomised trials stop when they would cost more than the contraction they improve
+# seconds per unit of ``work``, and per unit of Σ_v deg(v)² (deg: the tables holding v,
+# which sets how many candidate pairs a greedy run weighs) of one randomised greedy run,
+# both measured on the development machine: the randomised runs stop when they would
+# cost more than the contraction time they could save
 _SECONDS_PER_WORK = 4e-11
-_SECONDS_PER_TRIAL_LEAF = 2e-4
+_SECONDS_PER_TRIAL_PAIR = 3e-5
 
 
 @dataclass(frozen=True)
@@ -234,8 +236,9 @@ def plan_contraction(
     A tree whose largest tensor exceeds ``max_entries`` loses to any that fits; among
     those that fit (or, if none does, among all) the least ``work`` wins, then the
     smaller ``total_entries``. The randomised runs are as many as pay for themselves:
-    no more than the best tree's estimated contraction time buys (from ``work``; at least
-    2), so a small network is planned in milliseconds. Deterministic for a given ``seed``.
+    their estimated time stays below the best tree's estimated contraction time (both
+    from the structure alone), so an easy network is planned in milliseconds and the
+    choice is deterministic for a given ``seed``.
     """
     leaves = [tuple(leaf) for leaf in leaves]
     if len(leaves) <= 1:
@@ -253,10 +256,11 @@ def plan_contraction(
         key=key,
     )
     rng = np.random.default_rng(seed)
+    degree = Counter(a for leaf in leaves for a in leaf)
+    trial_s = _SECONDS_PER_TRIAL_PAIR * sum(d * d for d in degree.values())
     done = 0
     while done < trials:
-        affordable = best.work * _SECONDS_PER_WORK / (_SECONDS_PER_TRIAL_LEAF * len(leaves))
-        if done >= max(2, affordable):
+        if (done + 1) * trial_s > best.work * _SECONDS_PER_WORK:
             break
         done += 1
         chooser = _SeededChooser(rng, temperature=float(rng.choice([0.01, 0.03, 0.1, 0.3])))
