@@ -94,7 +94,7 @@ def test_marginals_refuse_beyond_the_budget_with_both_numbers():
 def test_bad_method_is_rejected():
     graph = FactorGraph([Variable("a", [0, 1])], [])
     with pytest.raises(
-        SpecError, match="unknown marginals method 'bp'; known methods: exact, sample"
+        SpecError, match="unknown marginals method 'bp'; known methods: exact, contract, sample"
     ):
         marginals(graph, method="bp")
 
