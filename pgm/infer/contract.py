@@ -254,24 +254,6 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
     out: list[np.ndarray | None] = [None] * len(sizes)
     if not nodes or not np.isfinite(log_z):
         return ContractResult(log_z, tuple(out), counter.linear, counter.log)
-    env: list[_T | None] = [None] * len(nodes)
-    root = nodes[-1]
-    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0)
-    for s in range(len(plan.steps) - 1, -1, -1):
-        step = plan.steps[s]
-        c_id = n_leaves + s
-        o_c = env[c_id]
-        env[c_id] = None
-        x, y = nodes[step.left], nodes[step.right]
-        outset = set(step.axes)
-        x = _sum_private(x, set(y.axes) | outset)
-        y = _sum_private(y, set(x.axes) | outset)
-        lay = pair_layout(x.axes, y.axes, outset)
-        # O_X over (batch, left, summed) = Σ_right O_C[b, l, r] · Y[b, s, r]
-        env[step.left] = _pair(o_c, y, lay.batch, lay.left, lay.right, lay.summed, sizes, counter)
-        # O_Y over (batch, summed, right) = Σ_left X[b, s, l] · O_C[b, l, r]
-        env[step.right] = _pair(x, o_c, lay.batch, lay.summed, lay.left, lay.right, sizes, counter)
-        nodes[c_id] = None  # leaves stay: the marginals are read from them
     # each variable from the smallest leaf holding it
     best: dict[int, tuple[int, int]] = {}
     for i, leaf in enumerate(plan.leaves):
@@ -282,6 +264,38 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
     by_leaf: dict[int, list[int]] = {}
     for v, (i, _) in best.items():
         by_leaf.setdefault(i, []).append(v)
+    # the tensors whose environment leads to a leaf a marginal is read from
+    needed = set(by_leaf)
+    for s, step in enumerate(plan.steps):
+        if step.left in needed or step.right in needed:
+            needed.add(n_leaves + s)
+    env: list[_T | None] = [None] * len(nodes)
+    root = nodes[-1]
+    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0)
+    for s in range(len(plan.steps) - 1, -1, -1):
+        step = plan.steps[s]
+        c_id = n_leaves + s
+        o_c = env[c_id]
+        env[c_id] = None
+        nodes[c_id] = None  # its own backward needs only its inputs (leaves stay)
+        if o_c is None:  # no marginal is read below this step
+            continue
+        x, y = nodes[step.left], nodes[step.right]
+        outset = set(step.axes)
+        x = _sum_private(x, set(y.axes) | outset)
+        y = _sum_private(y, set(x.axes) | outset)
+        lay = pair_layout(x.axes, y.axes, outset)
+        # O_X over (batch, left, summed) = Σ_right O_C[b, l, r] · Y[b, s, r], only where
+        # a marginal is read below it (each costs as much as the step)
+        if step.left in needed:
+            env[step.left] = _pair(
+                o_c, y, lay.batch, lay.left, lay.right, lay.summed, sizes, counter
+            )
+        # O_Y over (batch, summed, right) = Σ_left X[b, s, l] · O_C[b, l, r]
+        if step.right in needed:
+            env[step.right] = _pair(
+                x, o_c, lay.batch, lay.summed, lay.left, lay.right, sizes, counter
+            )
     for i, variables in by_leaf.items():
         leaf, o = nodes[i], env[i]
         axes = leaf.axes
