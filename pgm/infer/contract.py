@@ -8,11 +8,14 @@ out as ``(batch, left, summed)`` and ``(batch, summed, right)``.
 **Scaling.** Tables are log-potentials; UAI's partition functions reach 10^±1000, far
 outside float64. Every tensor is held in one of two forms:
 
-- *linear*: ``values · exp(scale)`` with ``max(values) = 1``, and a bound ``lo`` with
-  every positive entry ≥ ``exp(lo)``. A step multiplies two linear tensors only when
-  ``lo_x + lo_y ≥ −700``: then every product term is ≥ 1e-304, above float64's smallest
-  normal number, so **no term underflows** and the result is as accurate as the inputs.
-  Its ``lo`` is then measured (its smallest positive entry).
+- *linear*: ``values · exp(scale)``, with bounds ``e^lo ≤ v ≤ e^hi`` on every positive
+  entry ``v`` of ``values``. A step multiplies two linear tensors only when
+  ``lo_x + lo_y ≥ −700`` and ``hi_x + hi_y + log(summed entries) ≤ 700``: then every
+  product term is ≥ 1e-304, above float64's smallest normal number, and no sum can
+  overflow, so **no term underflows** and the result is as accurate as the inputs. The
+  result's bounds follow from the inputs' without a pass over it; only when they leave
+  ±300 is it rescaled to a largest entry of 1 (and its smallest positive entry measured
+  when the bound is low).
 - *log*: log-values, contracted by a per-row and per-column rescaled product,
   ``log Σ_j exp(A_ij + B_jk) = a_i + b_k + log Σ_j exp(A_ij − a_i)·exp(B_jk − b_k)``
   (``a_i``, ``b_k`` the row and column maxima), which never overflows; it is used where
@@ -43,7 +46,7 @@ __all__ = ["ContractResult", "contract_log_z", "contract_marginals", "pair_layou
 
 _SAFE_PRODUCT = -700.0  # nats: exp(-700) ≈ 1e-304 > float64's smallest normal (2.2e-308)
 _LINEAR_RANGE = -650.0  # a log tensor whose entries span less than this becomes linear
-_MEASURE_BELOW = -300.0  # a linear result's lo is measured once its bound drops below
+_RESCALE = 300.0  # a linear result is rescaled once its bounds leave ±300 nats
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,14 +86,15 @@ def pair_layout(x_axes: Sequence[int], y_axes: Sequence[int], out: set[int]) -> 
 
 @dataclass(eq=False)
 class _T:
-    """A tensor over ``axes``: linear (``values · e^scale``, entries > 0 are ≥ e^lo) or
-    log (``values`` are log-values; ``scale`` and ``lo`` unused)."""
+    """A tensor over ``axes``: linear (``values · e^scale``, entries > 0 within
+    [e^lo, e^hi]) or log (``values`` are log-values; ``scale``, ``lo``, ``hi`` unused)."""
 
     values: np.ndarray
     axes: tuple[int, ...]
     linear: bool
     scale: float = 0.0
     lo: float = 0.0
+    hi: float = 0.0
 
     def as_log(self) -> np.ndarray:
         if not self.linear:
@@ -110,7 +114,7 @@ def _from_log(values: np.ndarray, axes: tuple[int, ...]) -> _T:
     bottom = float(np.min(values, where=finite, initial=top))
     if bottom - top < _LINEAR_RANGE:
         return _T(values, axes, False)
-    return _T(np.exp(values - top), axes, True, top, bottom - top)
+    return _T(np.exp(values - top), axes, True, top, bottom - top, 0.0)
 
 
 def _prod(sizes, axes) -> int:
@@ -174,26 +178,41 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
     right = tuple(sorted(right, key=yr.__getitem__))
     out_axes = batch + left + right
     shape = [sizes[a] for a in out_axes]
-    if x.linear and y.linear and x.lo + y.lo >= _SAFE_PRODUCT:
+    terms = np.log(max(1, _prod(sizes, summed)))
+    if (
+        x.linear
+        and y.linear
+        and x.lo + y.lo >= _SAFE_PRODUCT
+        and x.hi + y.hi + terms <= -_SAFE_PRODUCT
+    ):
         c = np.matmul(
             _as3(x.values, x.axes, batch, left, summed, sizes),
             _as3(y.values, y.axes, batch, summed, right, sizes),
         )
-        top = float(np.max(c)) if c.size else 0.0
         counter.linear += 1
-        if top > 0.0:
-            c /= top
-            lo = x.lo + y.lo - np.log(top)  # a bound; measured when it gets low
-            if lo < _MEASURE_BELOW:
-                lo = float(np.log(np.min(c, where=c > 0.0, initial=1.0)))
-            return _T(c.reshape(shape), out_axes, True, x.scale + y.scale + np.log(top), lo)
-        return _T(np.full(shape, -np.inf), out_axes, False)
+        return _settle(
+            c.reshape(shape), out_axes, x.scale + y.scale, x.lo + y.lo, x.hi + y.hi + terms
+        )
     counter.log += 1
     c = _lse_matmul(
         np.ascontiguousarray(_as3(x.as_log(), x.axes, batch, left, summed, sizes)),
         np.ascontiguousarray(_as3(y.as_log(), y.axes, batch, summed, right, sizes)),
     )
     return _from_log(c.reshape(shape), out_axes)
+
+
+def _settle(c: np.ndarray, axes, scale: float, lo: float, hi: float) -> _T:
+    """A linear result with bounds ``lo``, ``hi``; rescaled when they leave ±300 nats."""
+    if -_RESCALE <= lo and hi <= _RESCALE:
+        return _T(c, axes, True, scale, lo, hi)
+    top = float(np.max(c)) if c.size else 0.0
+    if top <= 0.0:  # all zero
+        return _T(np.full(c.shape, -np.inf), axes, False)
+    c /= top
+    lo = lo - np.log(top)
+    if lo < -_RESCALE:  # measure: the bound only loosens from here
+        lo = float(np.log(np.min(c, where=c > 0.0, initial=1.0)))
+    return _T(c, axes, True, scale + np.log(top), lo, 0.0)
 
 
 def _sum_private(t: _T, keep: set[int]) -> _T:
@@ -203,10 +222,8 @@ def _sum_private(t: _T, keep: set[int]) -> _T:
     axes = tuple(a for a in t.axes if a in keep)
     if t.linear:  # a sum of non-negative entries: its positive entries stay ≥ e^lo
         v = np.sum(t.values, axis=drop)
-        top = float(np.max(v)) if v.size else 0.0
-        if top > 0.0:
-            return _T(v / top, axes, True, t.scale + np.log(top), t.lo - np.log(top))
-        return _T(np.full(v.shape, -np.inf), axes, False)
+        terms = np.log(max(1, t.values.size // max(1, v.size)))
+        return _settle(v, axes, t.scale, t.lo, t.hi + terms)
     return _from_log(logsumexp(t.values, axis=drop), axes)
 
 
@@ -271,7 +288,7 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
             needed.add(n_leaves + s)
     env: list[_T | None] = [None] * len(nodes)
     root = nodes[-1]
-    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0)
+    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0, 0.0)
     for s in range(len(plan.steps) - 1, -1, -1):
         step = plan.steps[s]
         c_id = n_leaves + s
