@@ -3,13 +3,14 @@
 Sum-product (log Z, marginals) and max-product (MAP) over a factor graph are the
 contraction of a tensor network to a scalar: one tensor per table, one index per
 variable (a variable in many tables is a hyper-index). The cost is set by the order of
-the pairwise contractions. :func:`plan_contraction` asks a real path optimiser —
-opt_einsum's greedy search and, for networks of moderate size, its random-greedy search
-(many randomised greedy runs, the best kept) — and builds the tree of the graph's
-min-fill elimination order too (each eliminated variable's tables contracted smallest
-first), then keeps the cheapest tree by its work (Σ over steps of the entries of the
-step's index union, which is what a BLAS contraction touches), subject to the memory
-its intermediates need.
+the pairwise contractions. :func:`plan_contraction` compares three searches: opt_einsum's
+greedy algorithm (its ``ssa_greedy_optimize``, given integer indices so that its set
+iteration, and so its path, is the same in every process), the same greedy randomised
+by a seeded Boltzmann choice among the cheapest candidate pairs (as many runs as their
+estimated cost stays below the best tree's estimated contraction time), and the tree of
+the min-fill elimination order (each eliminated variable's tables contracted smallest
+first). The tree with the least estimated time (``work``: multiply-adds plus a cost per
+entry written) wins, subject to the memory its intermediates need.
 
 The tree is plain data (no arrays): ``leaves`` (each table's axes), ``steps`` (pairs of
 node ids in SSA form: node ``len(leaves) + s`` is the result of step ``s``) with each
@@ -69,7 +70,7 @@ class ContractionPlan:
     | steps        | the pairwise contractions, in order                            |
     | optimiser    | which search produced it (``"greedy"``, ``"random-greedy"``,   |
     |              | ``"min-fill"``)                                                |
-    | work         | Σ step unions (multiply-adds of the forward pass)              |
+    | work         | Σ steps: multiply-adds + 500 × entries written (a time proxy)   |
     | largest      | entries of the largest tensor built (or leaf, if larger)        |
     | total_entries| Σ entries of every intermediate (what the marginals pass keeps) |
     | width        | log2 of ``largest`` (the tree's contraction width)             |
