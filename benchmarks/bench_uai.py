@@ -216,8 +216,9 @@ def run_one(model: Path, task: str, engine: str, args) -> dict:
     after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     lines = [x for x in stdout.splitlines() if x.startswith("{")]
     if proc.returncode != 0 or not lines:
-        tail = (stderr.strip().splitlines() or ["no output"])[-1][:160]
-        kind = "refused" if "memory budget" in tail else "error"
+        last = (stderr.strip().splitlines() or ["no output"])[-1]
+        kind = "refused" if last.startswith("MemoryBudgetError") else "error"
+        tail = last[:160]
         return {"answered": kind, "wall_s": wall, "load": load, "note": tail}
     row = json.loads(lines[-1])
     row["wall_s"] = wall
