@@ -24,12 +24,15 @@ __all__ = ["QUERY_TASKS", "run_uai_query", "solve_task"]
 QUERY_TASKS = {"marginals": "MAR", "pr": "PR", "map": "MAP"}  # --query → UAI task
 
 
-def solve_task(graph, evidence: Mapping[int, int], task: str, memory_budget: int | None):
-    """The answer to ``task`` (the merge point for ``method="auto"``: see the module doc)."""
+def solve_task(
+    graph, evidence: Mapping[int, int], task: str, memory_budget: int | None, method: str = "auto"
+):
+    """The answer to ``task``: exact contraction when it fits the budget, else (``auto``)
+    the approximation of :func:`pgm.infer.auto.solve`; ``method="exact"`` refuses instead."""
     from pgm.infer.uai_task import solve
 
     options = {} if memory_budget is None else {"memory_budget": memory_budget}
-    return solve(graph, evidence, task, method="exact", **options)
+    return solve(graph, evidence, task, method=method, **options)
 
 
 def evidence_indices(graph, named: Mapping[str, Any], evidence_file: str | None) -> dict[int, int]:
@@ -67,15 +70,18 @@ def run_uai_query(
         )
     if query == "map" and top_k != 1:
         raise UserError("--query map as a UAI task gives the MAP (top-1); use --top-k 1")
-    bad = sorted(set(options) - {"memory_budget"})
+    bad = sorted(set(options) - {"memory_budget", "method"})
     if bad:
-        raise UserError(f"--query {query}: no option {bad[0]!r} (options: memory_budget)")
+        raise UserError(f"--query {query}: no option {bad[0]!r} (options: memory_budget, method)")
+    method = options.get("method", "auto")
+    if method not in ("auto", "exact"):
+        raise UserError(f"--option method: expected auto or exact, got {method!r}")
     budget = options.get("memory_budget")
     if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int)):
         raise UserError(f"--option memory_budget: expected bytes (an integer), got {budget!r}")
     task = QUERY_TASKS[query]
     t0 = time.perf_counter()
-    answer = solve_task(graph, evidence, task, budget)
+    answer = solve_task(graph, evidence, task, budget, method)
     elapsed_ms = (time.perf_counter() - t0) * 1e3
     if write_result is not None:
         _write(write_result, answer)
@@ -105,6 +111,8 @@ def run_uai_query(
     if seen:
         out["evidence"] = seen
     out.update({"method": answer.method, "exact": answer.exact, "elapsed_ms": elapsed_ms})
+    if "upper_bound" in answer.stats:  # the weighted mini-bucket bound on log Z (nats)
+        out["upper_bound"] = float(answer.stats["upper_bound"])
     if write_result is not None:
         out["result_file"] = str(write_result)
     if as_json:

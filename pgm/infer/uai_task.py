@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from pgm.errors import ImpossibleEvidenceError, SpecError
+from pgm.errors import ImpossibleEvidenceError, MemoryBudgetError, SpecError
 from pgm.graph import FactorGraph
 from pgm.infer.budget import DEFAULT_MEMORY_BUDGET
 from pgm.infer.candidates import impossible_message
@@ -37,7 +37,10 @@ from pgm.tables import evaluate
 __all__ = ["METHODS", "TASKS", "TaskAnswer", "solve"]
 
 TASKS = ("MAR", "PR", "MAP")
-METHODS = ("exact",)
+#: ``exact``: tensor-network contraction, refused beyond the memory budget; ``auto``: the
+#: same when it fits, else :func:`pgm.infer.auto.solve`'s approximation (loopy BP with the
+#: weighted mini-bucket bound), the answer saying which ran and that it is not exact
+METHODS = ("exact", "auto")
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +87,11 @@ def solve(
         raise SpecError(f"unknown UAI task {task!r}; tasks: {', '.join(TASKS)}")
     if method not in METHODS:
         raise SpecError(f"unknown UAI solver method {method!r}; methods: {', '.join(METHODS)}")
+    if method == "auto":
+        try:
+            return solve(graph, evidence, task, method="exact", memory_budget=memory_budget)
+        except MemoryBudgetError as exc:
+            return _approximate(graph, _checked(graph, evidence or {}), task, memory_budget, exc)
     t0 = time.perf_counter()
     observed = _checked(graph, evidence or {})
     tables = evaluate(graph, None).observe(observed)
@@ -119,6 +127,52 @@ def solve(
         log_value=log_value,
         stats=_timed(stats, t0),
     )
+
+
+def _approximate(
+    graph: FactorGraph,
+    observed: Mapping[int, int],
+    task: str,
+    memory_budget: int,
+    refused: MemoryBudgetError,
+) -> TaskAnswer:
+    """The task answered by :func:`pgm.infer.auto.solve` beyond the budget (not exact)."""
+    from pgm.infer.auto import solve as approximate
+
+    t0 = time.perf_counter()
+    named = {graph.variables[v].name: graph.variables[v].values[i] for v, i in observed.items()}
+    query = {"MAR": "marginals", "PR": "pr", "MAP": "map"}[task]
+    answer = approximate(
+        graph, None, named, query=query, method="auto", memory_budget=memory_budget
+    )
+    stats = {**answer.stats, "exact_refused": str(refused)}
+    if answer.upper_bound is not None:
+        stats["upper_bound"] = float(answer.upper_bound)
+    if task == "MAP":
+        assignment = dict(answer.assignment or {})
+        indices = tuple(
+            observed[v] if v in observed else var.values.index(assignment[var.name])
+            for v, var in enumerate(graph.variables)
+        )
+        return TaskAnswer(
+            task, answer.method, answer.exact, assignment=indices,
+            log_value=float(answer.log_value), stats=_timed(stats, t0),
+        )  # fmt: skip
+    log_z = float(answer.log_partition) if answer.log_partition is not None else math.nan
+    if task == "PR":
+        return TaskAnswer(task, answer.method, answer.exact, log_z=log_z, stats=_timed(stats, t0))
+    marginals = []
+    for v, var in enumerate(graph.variables):
+        if v in observed:
+            p = np.zeros(graph.sizes[v])
+            p[observed[v]] = 1.0
+        else:
+            p = np.asarray(answer.marginals[var.name], dtype=float)
+        marginals.append(p)
+    return TaskAnswer(
+        task, answer.method, answer.exact, log_z=log_z, marginals=tuple(marginals),
+        stats=_timed(stats, t0),
+    )  # fmt: skip
 
 
 def _checked(graph: FactorGraph, evidence: Mapping[int, int]) -> dict[int, int]:

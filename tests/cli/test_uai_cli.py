@@ -87,9 +87,34 @@ def test_a_bad_evidence_file_names_its_line(cli_main, tiny):
     assert code == 2 and "variable index 5 is out of range" in err
 
 
-def test_beyond_the_budget_is_refused_with_the_width(cli_main):
+def test_beyond_the_budget_exact_is_refused_with_the_width(cli_main):
     model = DATA / "MAP" / "Grids_26.uai.gz"
     code, _, err = cli_main(
-        "infer", "--graph", str(model), "--query", "pr", "--option", "memory_budget=1000000"
+        "infer", "--graph", str(model), "--query", "pr", "--option", "memory_budget=1000000",
+        "--option", "method=exact",
     )  # fmt: skip
     assert code == 2 and "contraction at width" in err and "memory budget" in err
+
+
+def test_beyond_the_budget_auto_answers_approximately_and_says_so(cli_main, tmp_path):
+    import json
+    import warnings
+
+    from pgm.infer.loopy_bp import BPConvergenceWarning
+
+    model = DATA / "PR" / "CSP_12.uai.gz"  # exact within the default budget, not in 100 kB
+    exact_code, exact_out, _ = cli_main("infer", "--graph", str(model), "--query", "pr", "--json")
+    exact = json.loads(exact_out)
+    assert exact_code == 0 and exact["exact"] is True and exact["method"] == "contract"
+    with warnings.catch_warnings():  # loopy BP may not converge here: it warns, never silent
+        warnings.simplefilter("ignore", BPConvergenceWarning)
+        code, out, err = cli_main(
+            "infer", "--graph", str(model), "--query", "pr", "--option", "memory_budget=100000",
+            "--json", "--write-result", str(tmp_path / "g.PR"),
+        )  # fmt: skip
+    assert code == 0, err
+    answer = json.loads(out)
+    assert answer["exact"] is False and answer["method"] != "contract"
+    # the weighted mini-bucket bound is an upper bound on the exact log Z
+    assert answer["upper_bound"] >= exact["log_partition"] - 1e-9
+    assert (tmp_path / "g.PR").is_file()
