@@ -33,7 +33,12 @@ from cpg.fast import fast_convergence_times  # noqa: E402
 
 N_CANDIDATES = 1000
 RUNS = 15
+NUMPY_RUNS = 3
 SEED = 0
+#: T_P's ratio goal: fast path / numpy reference (CPU time). The absolute goal, 10 ms, on
+#: the reference machine of 2026-12-16, where the numpy float64 reference of the same call
+#: took about 400 ms (docs/cpg.md, "Benchmark": 370-420 ms): 10 / 400 (docs/testing.md)
+RATIO_GOAL = 10.0 / 400.0
 
 
 def main() -> None:
@@ -63,9 +68,15 @@ def main() -> None:
     _, traced_mb, rss_mb = peak_memory_mb(lambda: convergence_times(state, candidates))
     memory_mb = max(traced_mb, rss_mb)  # the kernel's own arrays are only in the RSS
 
-    w0 = time.perf_counter()
-    reference = convergence_times(state, candidates, backend="numpy")
-    numpy_wall = time.perf_counter() - w0
+    # the reference of the ratio goal: the same call on the numpy float64 integrator, timed
+    # like the fast path (the thread's CPU time), in this run
+    numpy_walls, numpy_cpus = [], []
+    for _ in range(NUMPY_RUNS):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        reference = convergence_times(state, candidates, backend="numpy")
+        numpy_cpus.append(time.thread_time() - c0)
+        numpy_walls.append(time.perf_counter() - w0)
+    numpy_wall, numpy_cpu = statistics.median(numpy_walls), statistics.median(numpy_cpus)
 
     cpg = CPG(GaitParams.for_gait("tripod"))
     w0 = time.perf_counter()
@@ -85,7 +96,11 @@ def main() -> None:
         f"  integrated {work / 1e6:.2f} M oscillator-steps ({work / full:.0%} of the "
         f"{full / 1e6:.2f} M without early stopping): {work / cpu / 1e6:.0f} M osc-steps/s"
     )
-    print(f"  numpy float64 reference: {numpy_wall * 1e3:.0f} ms (one run)")
+    print(
+        f"  numpy float64 reference: median wall {numpy_wall * 1e3:.0f} ms, CPU "
+        f"{numpy_cpu * 1e3:.0f} ms over {NUMPY_RUNS} runs; fast / numpy (CPU) "
+        f"{cpu / numpy_cpu:.4f} = 1 / {numpy_cpu / cpu:.0f} (goal <= 1 / {1 / RATIO_GOAL:.0f})"
+    )
     agree = np.mean(np.isfinite(reference) == kept)
     both = np.isfinite(reference) & kept
     print(
@@ -101,7 +116,16 @@ def main() -> None:
     goal = "T_P for 1,000 candidates x 6 oscillators, 2 s horizon, one core"
     # the thread's CPU time is the work on one core; wall time adds the other users of a
     # shared machine (both printed above; docs/testing.md)
-    record_goal(f"{goal}: median CPU time of the thread", cpu * 1e3, "ms", 10.0, "<=")
+    record_goal(
+        f"{goal}: median CPU time of the thread",
+        cpu * 1e3,
+        "ms",
+        10.0,
+        "<=",
+        reference=numpy_cpu * 1e3,
+        reference_name="numpy float64 reference, median CPU",
+        ratio_limit=RATIO_GOAL,
+    )
     record_goal(f"{goal}: peak memory of the call", memory_mb, "MB", 50.0, "<=")
 
 

@@ -30,6 +30,11 @@ from gaitgraph.commands.pgm_commands import load_cli_graph
 NUM_CONTEXTS = 200
 NUM_PYRO = 40
 GOALS = {"exact top-16 search": 1.0, "whole step: networks + exact top-16": 2.0}
+#: exact top-16's ratio goal: its median latency / pyro's MAP search's (same run). The
+#: absolute goal, 1 ms, on the reference machine of 2026-12-16, where pyro's MAP of the
+#: same tables took about 6 ms (docs/pgm.md: 5.9-8.0 ms at load <= 4.6): 1 / 6
+#: (docs/testing.md)
+RATIO_GOAL = 1.0 / 6.0
 
 
 def _median_ms(fn, items) -> float:
@@ -131,7 +136,16 @@ def main() -> None:
     )
     exact16 = dict(rows)["exact top-16 search"]
     goal = "exact top-16 on the Fig. 5 preset"
-    record_goal(f"{goal}: median latency", exact16, "ms", GOALS["exact top-16 search"], "<=")
+    record_goal(
+        f"{goal}: median latency",
+        exact16,
+        "ms",
+        GOALS["exact top-16 search"],
+        "<=",
+        reference=dict(rows)["pyro MAP search"],
+        reference_name=f"pyro MAP search, median of {NUM_PYRO}",
+        ratio_limit=RATIO_GOAL,
+    )
     # "never the joint": the measured peak of the whole call (Python objects included)
     # against the joint's float64 table; "<= largest factor x k": the largest array the
     # search allocated, as the backend counts it, against k x the largest factor table

@@ -213,7 +213,7 @@ def worker_memory_mb() -> float:
     return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 
 
-def _report(loops, replays) -> tuple[float, float]:
+def _report(loops, replays) -> tuple[float, float, float]:
     best_loop = min(loops, key=lambda r: r[1])
     best_replay = min(replays, key=lambda r: r[1])
     walking = min(replays, key=lambda r: r[4])
@@ -238,7 +238,7 @@ def _report(loops, replays) -> tuple[float, float]:
         f"set-up (env + reset) {setup_s:.3f} s; episodes/s with set-up: "
         f"{1.0 / (best_loop[0] + setup_s):.3f}"
     )
-    return sim_s / best_loop[1], cpu_ratio
+    return sim_s / best_loop[1], sim_s / best_replay[1], cpu_ratio
 
 
 def _report_pieces(pieces: dict[str, float], loop_cpu: float, walking_steps: int) -> None:
@@ -262,7 +262,7 @@ def main() -> None:
         loop = full_loop()
         loops.append(loop[:5])
         replays.append(physics_alone(loop[5], loop[6]))
-    loop_rtf, cpu_ratio = _report(loops, replays)
+    loop_rtf, physics_rtf, cpu_ratio = _report(loops, replays)
     _report_pieces(piece_costs(loop[5], loop[6]), min(r[1] for r in loops), len(loop[5]))
     camera_share()
     print("CPU us per call, in isolation:")
@@ -275,7 +275,17 @@ def main() -> None:
     goal = "closed-loop episode, one core"
     # by CPU time (one core's work; the wall clock adds a shared machine's other users)
     best = f"CPU, best of {REPEATS}"
-    record_goal(f"{goal}: real-time factor ({best})", loop_rtf, "x real time", 40.0, ">=")
+    # the ratio goal is SPEC §9's own: >= 85 % of the same episode's physics alone (a)
+    record_goal(
+        f"{goal}: real-time factor ({best})",
+        loop_rtf,
+        "x real time",
+        40.0,
+        ">=",
+        reference=physics_rtf,
+        reference_name="(a) physics alone, replayed",
+        ratio_limit=0.85,
+    )
     record_goal(
         f"{goal}: share of the same episode's physics alone, replayed ({best}, same run)",
         100 * cpu_ratio, "%", 85.0, ">=",

@@ -7,9 +7,20 @@ A bench script measures, then calls, once per goal it measures::
     record_goal("T_P for 1,000 candidates x 6 oscillators, 2 s horizon, one core",
                 measured=7.9, unit="ms", limit=10.0, comparison="<=")
 
+A timed goal also names a reference measured in the same run (SPEC §9: machines differ,
+ratios travel)::
+
+    record_goal("T_P ...", measured=33.0, unit="ms", limit=10.0, comparison="<=",
+                reference=1650.0, reference_name="numpy float64 reference",
+                ratio_limit=0.025)
+
 Each call writes one JSON file ``<out>/<slug of name>.json`` holding ``goal``,
-``measured``, ``unit``, ``limit``, ``comparison``, ``met`` and ``source`` (the script),
-where ``<out>`` is ``$GAITGRAPH_BENCH_OUT`` or ``benchmarks/out/`` (gitignored).
+``measured``, ``unit``, ``limit``, ``comparison``, ``met_absolute`` (``measured`` against
+``limit``), ``reference``, ``reference_name``, ``ratio`` (``measured / reference``),
+``ratio_limit``, ``met_ratio`` (``ratio`` against ``ratio_limit``, the same comparison;
+``None`` without a reference), ``met`` (the ratio's verdict when there is a reference,
+else the absolute one) and ``source`` (the script), where ``<out>`` is
+``$GAITGRAPH_BENCH_OUT`` or ``benchmarks/out/`` (gitignored).
 ``benchmarks/goals.py`` prints every recorded goal as one table and exits 1 when one is
 missed. Rules (docs/testing.md): the figure is measured in this run (memory by
 tracemalloc or the process's RSS, never from a formula), and both sides of a ratio are
@@ -25,13 +36,22 @@ import json
 import math
 import os
 import re
+import statistics
 import sys
+import time
 import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["COMPARISONS", "goal_met", "output_dir", "peak_memory_mb", "record_goal"]
+__all__ = [
+    "COMPARISONS",
+    "goal_met",
+    "machine_speed",
+    "output_dir",
+    "peak_memory_mb",
+    "record_goal",
+]
 
 #: comparison -> whether ``measured`` meets ``limit``
 COMPARISONS = {
@@ -54,25 +74,63 @@ def goal_met(measured: float, limit: float, comparison: str) -> bool:
     return math.isfinite(measured) and bool(COMPARISONS[comparison](measured, limit))
 
 
-def record_goal(name: str, measured: float, unit: str, limit: float, comparison: str) -> dict:
+def record_goal(
+    name: str,
+    measured: float,
+    unit: str,
+    limit: float,
+    comparison: str,
+    *,
+    reference: float | None = None,
+    reference_name: str | None = None,
+    ratio_limit: float | None = None,
+) -> dict:
     """Write the goal ``name`` with its measured figure; returns the record written.
 
     ``name`` names the goal as SPEC §9 does (a row and column of its table); ``unit`` is
     the unit of both ``measured`` and ``limit`` (e.g. ``"ms"``, ``"MB"``, ``"x real
     time"``, ``"%"``); ``comparison`` is ``"<="`` (at most) or ``">="`` (at least).
+    ``reference`` is the figure of ``reference_name`` measured in the same run, in
+    ``unit``; ``ratio_limit`` is what ``measured / reference`` must meet under the same
+    ``comparison`` (what ``limit`` meant on the reference machine, docs/testing.md). All
+    three come together; with them the ratio decides ``met``.
     """
     if not isinstance(name, str) or not name.strip():
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     measured, limit = float(measured), float(limit)
     if not math.isfinite(limit):
         raise ValueError(f"limit must be finite, got {limit!r}")
+    given = [reference is not None, reference_name is not None, ratio_limit is not None]
+    if any(given) and not all(given):
+        raise ValueError(
+            "reference, reference_name and ratio_limit must be given together, got "
+            f"reference={reference!r}, reference_name={reference_name!r}, "
+            f"ratio_limit={ratio_limit!r}"
+        )
+    met_absolute = goal_met(measured, limit, comparison)
+    ratio = met_ratio = None
+    if reference is not None:
+        reference, ratio_limit = float(reference), float(ratio_limit)
+        if not (math.isfinite(ratio_limit) and ratio_limit > 0):
+            raise ValueError(f"ratio_limit must be a positive finite number, got {ratio_limit!r}")
+        if not str(reference_name).strip():
+            raise ValueError(f"reference_name must be a non-empty string, got {reference_name!r}")
+        # a reference that is zero, negative or NaN gives no ratio: the goal is not met
+        ratio = measured / reference if math.isfinite(reference) and reference > 0 else math.nan
+        met_ratio = goal_met(ratio, ratio_limit, comparison)
     record = {
         "goal": name,
         "measured": measured if math.isfinite(measured) else None,
         "unit": str(unit),
         "limit": limit,
         "comparison": comparison,
-        "met": goal_met(measured, limit, comparison),
+        "met_absolute": met_absolute,
+        "reference": reference if reference is None or math.isfinite(reference) else None,
+        "reference_name": None if reference_name is None else str(reference_name),
+        "ratio": ratio if ratio is None or math.isfinite(ratio) else None,
+        "ratio_limit": ratio_limit,
+        "met_ratio": met_ratio,
+        "met": met_absolute if met_ratio is None else met_ratio,
         "source": Path(sys.argv[0]).name if sys.argv and sys.argv[0] else "python",
     }
     out = output_dir()
@@ -116,3 +174,40 @@ def peak_memory_mb(fn: Callable[[], Any]) -> tuple[Any, float, float]:
         tracemalloc.stop()
     growth_kb = _status_kb("VmHWM") - rss_before
     return result, traced / 1e6, max(growth_kb, 0.0) * 1024 / 1e6
+
+
+def _median_s(fn: Callable[[], Any], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _python_workload() -> int:
+    # integer arithmetic, a dict and a list: the interpreter's own speed
+    counts: dict[int, int] = {}
+    for i in range(300_000):
+        key = (i * 7919) % 1013
+        counts[key] = counts.get(key, 0) + 1
+    return sum(sorted(counts.values()))
+
+
+def _numpy_workload() -> float:
+    import numpy as np
+
+    # one core's numpy: sort, elementwise maths and a reduction (no BLAS, whose threads vary)
+    x = np.random.default_rng(0).random(1_000_000)
+    return float(np.sort(x)[::1000].sum() + np.sqrt(np.exp(-x)).sum())
+
+
+def machine_speed(repeats: int = 5) -> dict[str, float]:
+    """Seconds of two fixed workloads in this process, median of ``repeats``: ``python``
+    (pure Python) and ``numpy`` (one core). Smaller is faster; two machines' goal
+    tables compare through these."""
+    return {
+        "python": _median_s(_python_workload, repeats),
+        "numpy": _median_s(_numpy_workload, repeats),
+        "repeats": repeats,
+    }
