@@ -176,13 +176,14 @@ def peak_memory_mb(fn: Callable[[], Any]) -> tuple[Any, float, float]:
     return result, traced / 1e6, max(growth_kb, 0.0) * 1024 / 1e6
 
 
-def _median_s(fn: Callable[[], Any], repeats: int) -> float:
-    times = []
+def _median_s(fn: Callable[[], Any], repeats: int) -> tuple[float, float]:
+    cpus, walls = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.thread_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        cpus.append(time.thread_time() - c0)
+        walls.append(time.perf_counter() - w0)
+    return statistics.median(cpus), statistics.median(walls)
 
 
 def _python_workload() -> int:
@@ -204,10 +205,15 @@ def _numpy_workload() -> float:
 
 def machine_speed(repeats: int = 5) -> dict[str, float]:
     """Seconds of two fixed workloads in this process, median of ``repeats``: ``python``
-    (pure Python) and ``numpy`` (one core). Smaller is faster; two machines' goal
+    (pure Python) and ``numpy`` (one core), the thread's CPU time (as the speed goals are
+    timed), and ``python_wall`` / ``numpy_wall``. Smaller is faster; two machines' goal
     tables compare through these."""
+    python_cpu, python_wall = _median_s(_python_workload, repeats)
+    numpy_cpu, numpy_wall = _median_s(_numpy_workload, repeats)
     return {
-        "python": _median_s(_python_workload, repeats),
-        "numpy": _median_s(_numpy_workload, repeats),
+        "python": python_cpu,
+        "numpy": numpy_cpu,
+        "python_wall": python_wall,
+        "numpy_wall": numpy_wall,
         "repeats": repeats,
     }

@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     speed = machine_speed()
     print(
         f"machine speed: pure Python {speed['python']:.3f} s, numpy {speed['numpy']:.3f} s "
-        f"(fixed workloads of benchmarks/goal_report.py, median of {speed['repeats']}; "
+        f"CPU of the thread (wall {speed['python_wall']:.3f} s, {speed['numpy_wall']:.3f} s; "
+        f"fixed workloads of benchmarks/goal_report.py, median of {speed['repeats']}; "
         "smaller is faster)"
     )
     print()

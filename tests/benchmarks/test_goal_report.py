@@ -93,8 +93,8 @@ def test_a_ratio_to_a_reference_decides_met_and_the_absolute_verdict_is_kept(tmp
     assert r.returncode == 1 and "1 of 3 missed" in r.stderr
     lines = r.stdout.splitlines()
     assert lines[0].startswith("machine speed: pure Python ")
-    py_s, np_s = (float(w) for w in re.findall(r"(\d+\.\d+) s", lines[0]))
-    assert py_s > 0 and np_s > 0
+    seconds = [float(w) for w in re.findall(r"(\d+\.\d+) s", lines[0])]
+    assert len(seconds) == 4 and all(t > 0 for t in seconds)  # CPU and wall, both workloads
     header = next(line for line in lines if line.startswith("| goal"))
     assert [c.strip() for c in header.strip("|").split("|")][3:8] == [
         "met (absolute)",
