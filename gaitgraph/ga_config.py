@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitgraph.errors import UserError
+from gaitgraph.toml_file import read_table
 
 __all__ = [
     "GA_KEYS",
@@ -56,21 +57,8 @@ def read_ga_config(path: str | Path | None) -> dict[str, Any]:
     file's folder. UserError names an unknown table or key, or a TOML syntax error."""
     if path is None:
         return {}
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     file = Path(path)
-    if not file.is_file():
-        raise UserError(f"--config: no such file: {file}")
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UserError(f"--config {file}: not valid TOML ({exc})") from None
-    unknown = sorted(set(data) - {"ga"})
-    if unknown:
-        raise UserError(f"--config {file}: unknown table [{unknown[0]}] (expected [ga])")
-    table = dict(data.get("ga", {}))
+    table = read_table(file, "ga")
     bad = sorted(set(table) - set(GA_KEYS))
     if bad:
         raise UserError(

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from gaitgraph.errors import UserError
+from gaitgraph.toml_file import read_table
 
 __all__ = ["benchmark_variants", "read_rl_config", "rl_config"]
 
@@ -17,21 +18,8 @@ def read_rl_config(path: str | Path | None) -> dict:
     """The `[rl]` table of an RL config file, `[rl.env] benchmark = FILE` expanded."""
     if path is None:
         return {}
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     file = Path(path)
-    if not file.is_file():
-        raise UserError(f"--config: no such file: {file}")
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UserError(f"--config {file}: not valid TOML ({exc})") from None
-    unknown = sorted(set(data) - {"rl"})
-    if unknown:
-        raise UserError(f"--config {file}: unknown table [{unknown[0]}] (expected [rl])")
-    rl = dict(data.get("rl", {}))
+    rl = read_table(file, "rl")
     env = dict(rl.get("env", {}))
     if "benchmark" in env:
         env = benchmark_variants(env, file.parent)
