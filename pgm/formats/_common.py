@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pgm.formats.errors import FormatError
 
-__all__ = ["NUMBER", "cpt_name", "read_text"]
+__all__ = ["NUMBER", "Words", "cpt_name", "read_text"]
 
 # A decimal number as written in network files: no sign tricks, no nan/inf, no
 # underscores (float() alone would accept "inf", "nan" and "1_0").
@@ -37,3 +37,32 @@ def read_text(path: str | Path) -> tuple[str, str]:
 def cpt_name(child: str, parents: Sequence[str]) -> str:
     """Factor name of a conditional probability table, e.g. ``"P(either | lung, tub)"``."""
     return f"P({child} | {', '.join(parents)})" if parents else f"P({child})"
+
+
+class Words:
+    """White-space separated words of a text file with their line numbers, read in order
+    (the UAI model and result readers); errors name the file and the line."""
+
+    def __init__(self, text: str, source: str) -> None:
+        self.words: list[str] = []
+        self.lines: list[int] = []
+        for number, line in enumerate(text.splitlines(), start=1):
+            parts = line.split()
+            self.words += parts
+            self.lines += [number] * len(parts)
+        self.source = source
+        self.last_line = max(1, text.count("\n") + 1)
+        self.pos = 0
+
+    def error(self, message: str, pos: int | None = None) -> FormatError:
+        """A FormatError at the line of word ``pos`` (default: the next one)."""
+        pos = self.pos if pos is None else pos
+        line = self.lines[pos] if pos < len(self.lines) else self.last_line
+        return FormatError(self.source, line, message)
+
+    def word(self, what: str) -> str:
+        """The next word; an error naming ``what`` at the end of the file."""
+        if self.pos >= len(self.words):
+            raise self.error(f"unexpected end of file, expected {what}")
+        self.pos += 1
+        return self.words[self.pos - 1]

@@ -30,8 +30,7 @@ import numpy as np
 
 from pgm.errors import SpecError
 from pgm.factors import TabularFactor
-from pgm.formats._common import NUMBER, cpt_name, read_text
-from pgm.formats.errors import FormatError
+from pgm.formats._common import NUMBER, Words, cpt_name, read_text
 from pgm.formats.potentials import check_cpts, log_of, potentials_of
 from pgm.graph import FactorGraph
 from pgm.variables import Variable
@@ -41,30 +40,8 @@ __all__ = ["parse_uai", "read_uai", "write_uai"]
 _NETWORKS = ("MARKOV", "BAYES")
 
 
-class _Tokens:
+class _Tokens(Words):
     """White-space separated tokens with their line numbers."""
-
-    def __init__(self, text: str, source: str) -> None:
-        self.words: list[str] = []
-        self.lines: list[int] = []
-        for number, line in enumerate(text.splitlines(), start=1):
-            parts = line.split()
-            self.words += parts
-            self.lines += [number] * len(parts)
-        self.source = source
-        self.last_line = max(1, text.count("\n") + 1)
-        self.pos = 0
-
-    def error(self, message: str, pos: int | None = None) -> FormatError:
-        pos = self.pos if pos is None else pos
-        line = self.lines[pos] if pos < len(self.lines) else self.last_line
-        return FormatError(self.source, line, message)
-
-    def word(self, what: str) -> str:
-        if self.pos >= len(self.words):
-            raise self.error(f"unexpected end of file, expected {what}")
-        self.pos += 1
-        return self.words[self.pos - 1]
 
     def integer(self, what: str, low: int = 0, high: int | None = None) -> int:
         text = self.word(what)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from pgm.errors import SpecError
-from pgm.formats._common import NUMBER, read_text
+from pgm.formats._common import NUMBER, Words, read_text
 from pgm.formats.errors import FormatError
 
 __all__ = [
@@ -61,37 +61,19 @@ class UaiResult:
     assignment: tuple[int, ...] = ()
 
 
-class _Words:
+class _Words(Words):
     def __init__(self, text: str, source: str) -> None:
-        self.words: list[str] = []
-        self.lines: list[int] = []
-        for number, line in enumerate(text.splitlines(), start=1):
-            parts = line.split()
-            self.words += parts
-            self.lines += [number] * len(parts)
+        super().__init__(text, source)
         self.last_line = max(1, len(text.splitlines()))
-        self.source = source
-        self.pos = 0
-
-    def error(self, message: str, pos: int | None = None) -> FormatError:
-        pos = self.pos if pos is None else pos
-        line = self.lines[pos] if pos < len(self.lines) else self.last_line
-        return FormatError(self.source, line, message)
-
-    def next(self, what: str) -> str:
-        if self.pos >= len(self.words):
-            raise self.error(f"unexpected end of file, expected {what}")
-        self.pos += 1
-        return self.words[self.pos - 1]
 
     def integer(self, what: str) -> int:
-        w = self.next(what)
+        w = self.word(what)
         if not w.isdigit():
             raise self.error(f"expected {what} (a non-negative integer), got {w!r}", self.pos - 1)
         return int(w)
 
     def number(self, what: str, allow_minus_inf: bool = False) -> float:
-        w = self.next(what)
+        w = self.word(what)
         if allow_minus_inf and w.lower() in ("-inf", "-infinity"):
             return -math.inf
         if not NUMBER.fullmatch(w):
@@ -106,7 +88,7 @@ class _Words:
 def parse_result(text: str, source: str = "<string>") -> UaiResult:
     """A result file's content from its text (module doc)."""
     words = _Words(text, source)
-    task = words.next("MAR, PR or MAP").upper()
+    task = words.word("MAR, PR or MAP").upper()
     if task not in TASKS:
         raise words.error(f"expected the header MAR, PR or MAP, got {words.words[0]!r}", 0)
     body = words.words[1:]
