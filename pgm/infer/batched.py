@@ -94,6 +94,25 @@ def _plan(tables: LogTables, order: tuple[int, ...]) -> _Plan:
     return _Plan(tuple(steps), constants, states)
 
 
+def _downward(plan, conds: list, reduce, combine) -> list:
+    """The downward pass: each step's clique from its parent's, marginalised to their
+    separator by ``reduce`` (``logsumexp`` in log space, ``np.sum`` in probability space)
+    and joined to the step's conditional by ``combine`` (``+`` or ``*``); parents come
+    after their children in the order."""
+    cliques: list[np.ndarray | None] = [None] * len(plan.steps)
+    for i in range(len(plan.steps) - 1, -1, -1):
+        step = plan.steps[i]
+        if step.parent < 0:
+            cliques[i] = conds[i]
+            continue
+        parent = plan.steps[step.parent]
+        sep = tuple(a for a in step.axes if a != step.var)
+        drop = tuple(1 + k for k, a in enumerate(parent.axes) if a not in sep)
+        p_sep = reduce(cliques[step.parent], axis=drop) if drop else cliques[step.parent]
+        cliques[i] = combine(_lay_out(p_sep, sep, step.axes), conds[i])
+    return cliques
+
+
 def _lay_out(values: np.ndarray, axes: tuple[int, ...], target: tuple[int, ...]) -> np.ndarray:
     """``values`` ``(b, *sizes of axes)`` viewed over ``(b, *target)`` (size 1 where absent)."""
     if axes == target:
@@ -223,17 +242,7 @@ def _run(tables: LogTables, plan: _Plan, observed: np.ndarray, want_factors: boo
         else:
             log_z = log_z + message
     # downward: parents come after their children in the order
-    cliques: list[np.ndarray | None] = [None] * len(plan.steps)
-    for i in range(len(plan.steps) - 1, -1, -1):
-        step = plan.steps[i]
-        if step.parent < 0:
-            cliques[i] = conds[i]
-            continue
-        parent = plan.steps[step.parent]
-        sep = tuple(a for a in step.axes if a != step.var)
-        drop = tuple(1 + k for k, a in enumerate(parent.axes) if a not in sep)
-        p_sep = logsumexp(cliques[step.parent], axis=drop) if drop else cliques[step.parent]
-        cliques[i] = _lay_out(p_sep, sep, step.axes) + conds[i]
+    cliques = _downward(plan, conds, logsumexp, np.add)
     bad = ~np.isfinite(log_z)
     margs: list[np.ndarray] = [np.empty(0)] * len(sizes)
     fmargs: list[np.ndarray | None] | None = [None] * leaves if want_factors else None
@@ -309,17 +318,7 @@ def _run_prob(
                 log_z = log_z + np.log(scale)
             else:
                 log_z = log_z + np.log(message)
-        cliques: list[np.ndarray | None] = [None] * len(plan.steps)
-        for i in range(len(plan.steps) - 1, -1, -1):
-            step = plan.steps[i]
-            if step.parent < 0:
-                cliques[i] = conds[i]
-                continue
-            parent = plan.steps[step.parent]
-            sep = tuple(a for a in step.axes if a != step.var)
-            drop = tuple(1 + k for k, a in enumerate(parent.axes) if a not in sep)
-            p_sep = cliques[step.parent].sum(axis=drop) if drop else cliques[step.parent]
-            cliques[i] = _lay_out(p_sep, sep, step.axes) * conds[i]
+        cliques = _downward(plan, conds, np.sum, np.multiply)
         bad = ~np.isfinite(log_z)
         margs: list[np.ndarray] = [np.empty(0)] * len(sizes)
         fmargs: list[np.ndarray | None] | None = [None] * leaves if want_factors else None
