@@ -92,8 +92,13 @@ def fit_preset(
     config: FitConfig = FitConfig(),
     weight_decay_grid: Sequence[float] | None = DEFAULT_WEIGHT_DECAY_GRID,
     formulation: str | None = None,
+    stem: str | None = None,
 ) -> dict[str, Any]:
     """Held-out report, then train on all rows and save spec + safetensors; return a summary.
+
+    The files are ``<stem>.json``, ``.safetensors`` and ``.fit.json`` in ``out_dir``
+    (``stem`` default: the preset's name; another keeps the shipped model beside it,
+    e.g. ``fig5_range`` fitted on the benchmark-range mapping).
 
     ``formulation`` is the CPG formulation whose mapping the graph is fitted on (default:
     the preset's own); another one is an ablation (e.g. fig5's structure fitted on the
@@ -105,6 +110,11 @@ def fit_preset(
     """
     from pgm.spec import save_graph
 
+    spec_path = pretrained_path(name, out_dir)
+    if stem is not None:
+        if not stem or Path(stem).name != stem or stem.startswith("."):
+            raise ValueError(f"name: expected a file stem without a folder, got {stem!r}")
+        spec_path = spec_path.with_name(f"{stem}.json")
     preset = PRESETS[name]
     formulation = formulation or preset.formulation
     mapping_file = Path(mapping_file) if mapping_file else mapping_path(formulation)
@@ -124,7 +134,6 @@ def fit_preset(
     )
     graph = factory()
     train_ll = fit_graph(graph, rows, config, selection.chosen if selection else None)
-    spec_path = pretrained_path(name, out_dir)
     spec_path.parent.mkdir(parents=True, exist_ok=True)
     weights = save_graph(graph, spec_path)
     summary = {
@@ -132,6 +141,11 @@ def fit_preset(
         "mapping": _display_path(mapping_file),
         "formulation": formulation,
         "rows": len(rows),
+        # the controllers clip their contexts to this (sim.control.trained_context_range)
+        "context_range": {
+            c: [min(float(r[c]) for r in rows), max(float(r[c]) for r in rows)]
+            for c in graph.contexts
+        },
         "spec": _display_path(spec_path),
         "weights": _display_path(Path(weights)),
         "config": config.__dict__,

@@ -80,9 +80,18 @@ def plot_field(curvature: float, out_file: str, extent: float | None, as_json: b
     help="The formulation of the mapping each graph is fitted on (default: each preset's "
     "own; another is an ablation, e.g. fig5 on the legacy mapping).",
 )
+@click.option(
+    "--name",
+    "stems",
+    multiple=True,
+    help="File stem of the outputs per --graph, in the same order (default: the preset's "
+    "name; e.g. fig5_range, so the shipped fig5 stays beside it).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
-def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed, as_json) -> None:
+def train_fit(
+    graphs, mappings, out_dir, epochs, weight_decay, formulation, stems, seed, as_json
+) -> None:
     """Fit the factor networks of the presets on the GA mappings and save them."""
     from training.fit import DEFAULT_WEIGHT_DECAY_GRID, FitConfig
     from training.models import fit_preset
@@ -90,6 +99,8 @@ def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed
     graphs = graphs or ("fig5", "kent2021")
     if mappings and len(mappings) != len(graphs):
         raise UserError(f"--mapping: give one per --graph ({len(graphs)}), got {len(mappings)}")
+    if stems and len(stems) != len(graphs):
+        raise UserError(f"--name: give one per --graph ({len(graphs)}), got {len(stems)}")
     kwargs: dict = {"seed": seed}
     if epochs is not None:
         kwargs["epochs"] = epochs
@@ -103,8 +114,11 @@ def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed
         if mapping is not None and not Path(mapping).is_file():
             raise UserError(f"--mapping: no such file: {mapping}")
         try:
-            summary = fit_preset(name, mapping, out_dir, config, grid, formulation=formulation)
-        except ValueError as exc:  # a mapping of another formulation, named
+            summary = fit_preset(
+                name, mapping, out_dir, config, grid, formulation=formulation,
+                stem=stems[i] if stems else None,
+            )  # fmt: skip
+        except ValueError as exc:  # a mapping of another formulation or a bad name, named
             raise UserError(str(exc)) from None
         results.append(summary)
         if not as_json:

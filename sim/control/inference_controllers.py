@@ -26,7 +26,10 @@ graph_file          spec file of the trained graph (pgm's format; weights beside
 negative curvature  the graph is asked for |B|; for B < 0 the answer is mirrored left
                     to right (:meth:`cpg.GaitParams.mirrored`, SPEC §3)
 context range       E and |B| are clipped to the range the graph was trained on
-                    (``context_range``, default E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m):
+                    (``context_range``; default: the range its fit report records,
+                    ``<spec stem>.fit.json``'s ``context_range``, written by
+                    ``gaitgraph train fit`` from the mapping's rows; without one
+                    E ∈ [0, 0.1] m, |B| ∈ [0, 1] 1/m, the paper-range mapping's):
                     the networks are not trusted to extrapolate
 curvature feedback  off by default (``curvature_gain = 0``): pure pursuit's B reaches
                     the graph directly, as in the paper's loop (SPEC §6.12). Our addition
@@ -46,6 +49,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import replace
@@ -57,7 +61,7 @@ import numpy as np
 from sim.control.controllers import Observation, Plan
 from sim.control.curvature_feedback import CurvatureFeedback, CurvatureFeedbackConfig
 
-__all__ = ["InferenceController", "make_kent2021", "make_proposed"]
+__all__ = ["InferenceController", "make_kent2021", "make_proposed", "trained_context_range"]
 
 _DEFAULT_RANGE = {"E": (0.0, 0.1), "B": (0.0, 1.0)}
 
@@ -70,6 +74,33 @@ def _content_digest(spec: Path) -> str:
             digest.update(sibling.name.encode())
             digest.update(sibling.read_bytes())
     return digest.hexdigest()
+
+
+def trained_context_range(graph_file: Any) -> dict[str, tuple[float, float]]:
+    """The contexts' range a trained graph was fitted on: ``context_range`` of the fit
+    report beside its spec (``fig5.json`` → ``fig5.fit.json``), name → (lo, hi), E in m,
+    B in 1/m; the paper-range default for a spec without one (a report written before
+    reports recorded it, or a graph not fitted by ``gaitgraph train fit``)."""
+    default = dict(_DEFAULT_RANGE)
+    if graph_file is None:
+        return default
+    report = Path(str(graph_file)).with_suffix(".fit.json")
+    if not report.is_file():
+        return default
+    try:
+        recorded = json.loads(report.read_text()).get("context_range") or {}
+    except (OSError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{report}: not a readable fit report ({exc})") from None
+    out = dict(default)
+    for name, bounds in recorded.items():
+        ok = isinstance(bounds, list) and len(bounds) == 2
+        lo, hi = (float(b) for b in bounds) if ok else (math.nan, math.nan)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ValueError(
+                f"{report}: context_range.{name}: expected [lo, hi] with lo <= hi, got {bounds!r}"
+            )
+        out[str(name)] = (lo, hi)
+    return out
 
 
 @functools.lru_cache(maxsize=8)
@@ -109,7 +140,7 @@ class InferenceController:
     formulation      CPG formulation executed                               --
     prob_weight      w_p of s(P)                                            1.0
     time_weight      w_t of s(P) (1/s)                                      0.1
-    context_range    name -> (lo, hi) clipping of E and |B|                 see above
+    context_range    name -> (lo, hi) clipping of E and |B|                 the fit's
     curvature_gain   gain of the curvature feedback (0 = off, the paper)    0
     cpg_config       :class:`cpg.CPGConfig` of the filter's T_P and         the env's
                      horizon (None = the observation's, i.e. the env's)
@@ -162,7 +193,8 @@ class InferenceController:
         self.top_k = top_k
         self.prob_weight = float(prob_weight)
         self.time_weight = float(time_weight)
-        self.context_range = {**_DEFAULT_RANGE, **dict(context_range or {})}
+        trained = trained_context_range(graph_file) if graph is None else dict(_DEFAULT_RANGE)
+        self.context_range = {**trained, **dict(context_range or {})}
         # None: the env's CPG settings (the observation's), so the filter's horizon and
         # T_P are those of the CPG the episode runs
         self.cpg_config = cpg_config

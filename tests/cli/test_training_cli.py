@@ -127,6 +127,40 @@ def test_train_fit_from_the_command_line_writes_a_loadable_model(ga_reference, t
     assert {"d", "k2", "a1", "b", "h"} <= {v.name for v in graph.variables}
 
 
+def test_train_fit_name_writes_beside_the_preset_and_records_the_context_range(
+    cli_main, ga_reference, tmp_path
+):
+    import csv
+    import json
+
+    from sim.control.inference_controllers import trained_context_range
+
+    out = tmp_path / "models"
+    code, stdout, err = cli_main(
+        "train", "fit", "--graph", "fig5", "--mapping", str(ga_reference), "--out-dir",
+        str(out), "--epochs", "3", "--weight-decay", "0.01", "--name", "fig5_range", "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "fig5_range.fit.json", "fig5_range.json", "fig5_range.safetensors"
+    ]  # fmt: skip
+    (fit,) = json.loads(stdout)["fits"]
+    with ga_reference.open() as f:
+        rows = list(csv.DictReader(f))
+    e = sorted(float(r["E"]) for r in rows)
+    b = sorted(float(r["B"]) for r in rows)
+    assert fit["context_range"] == {"E": [e[0], e[-1]], "B": [b[0], b[-1]]}
+    assert trained_context_range(out / "fig5_range.json") == {
+        "E": (e[0], e[-1]), "B": (b[0], b[-1])
+    }  # fmt: skip
+    code, _, err = cli_main("train", "fit", "--graph", "fig5", "--mapping", str(ga_reference),
+                            "--out-dir", str(out), "--epochs", "1", "--weight-decay", "0.01",
+                            "--name", "a/b")  # fmt: skip
+    assert code == 2 and "name" in err and "Traceback" not in err
+    code, _, err = cli_main("train", "fit", "--name", "x")
+    assert code == 2 and "--name: give one per --graph (2), got 1" in err
+
+
 def test_an_interrupt_before_the_first_checkpoint_says_to_run_again(tmp_path):
     from gaitgraph.commands.training_commands import ga_interrupted_message
 

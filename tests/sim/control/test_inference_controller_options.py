@@ -4,6 +4,7 @@ what each factory builds (SPEC §6.7)."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -14,8 +15,8 @@ from pgm import FactorGraph, SpecError, TabularFactor, Variable
 from pgm.infer import infer
 from pgm.spec import load_graph
 from sim.control.controllers import Observation, Plan, make_controller
-from sim.control.inference_controllers import InferenceController
-from training.models import pretrained_path
+from sim.control.inference_controllers import InferenceController, trained_context_range
+from training.models import models_dir, pretrained_path
 
 FAR_STATE = np.full((6, 2), 1e-3)
 RUNNING = GaitParams.for_gait("tripod", a1=0.1, a2=0.1, b=0.1, h=0.2)
@@ -64,6 +65,55 @@ def test_a_custom_context_range_replaces_the_default_for_its_variable(kent):
     assert _act(controller, _obs(0.1, 0.3)).params == _map(kent, 0.05, 0.3)
     # B keeps the default range
     assert _act(controller, _obs(0.02, 3.0)).params == _map(kent, 0.02, 1.0)
+
+
+def _copy_model(tmp_path, name: str, context_range=None):
+    """The shipped model copied under tmp_path; its fit report replaced by one that
+    records ``context_range`` (None: no report at all)."""
+    import shutil
+
+    spec = pretrained_path(name)
+    for sibling in spec.parent.glob(spec.stem + ".*"):
+        if not sibling.name.endswith(".fit.json"):
+            shutil.copy(sibling, tmp_path / sibling.name)
+    if context_range is not None:
+        (tmp_path / f"{name}.fit.json").write_text(json.dumps({"context_range": context_range}))
+    return tmp_path / spec.name
+
+
+def test_the_range_recorded_by_the_fit_report_is_the_default_clipping(kent, tmp_path):
+    spec = _copy_model(tmp_path, "kent2021", {"E": [0.0, 0.25], "B": [0.0, 1.0]})
+    assert trained_context_range(spec) == {"E": (0.0, 0.25), "B": (0.0, 1.0)}
+    controller = InferenceController(
+        "kent2021", "legacy", False, graph_file=str(spec), backend="exact", top_k=1
+    )
+    assert _map(kent, 0.2, 0.3) != _map(kent, 0.1, 0.3)  # the wider range matters here
+    assert _act(controller, _obs(0.2, 0.3)).params == _map(kent, 0.2, 0.3)
+    assert _act(controller, _obs(0.4, 0.3)).params == _map(kent, 0.25, 0.3)
+
+
+def test_a_spec_without_a_fit_report_keeps_the_paper_range(kent, tmp_path):
+    spec = _copy_model(tmp_path, "kent2021")
+    assert trained_context_range(spec) == {"E": (0.0, 0.1), "B": (0.0, 1.0)}
+    controller = InferenceController(
+        "kent2021", "legacy", False, graph_file=str(spec), backend="exact", top_k=1
+    )
+    assert _act(controller, _obs(0.2, 0.3)).params == _map(kent, 0.1, 0.3)
+
+
+@pytest.mark.parametrize(
+    "bad", [[0.3, 0.1], [0.0], "0..1", [0.0, math.inf]], ids=["reversed", "one", "text", "inf"]
+)
+def test_a_bad_recorded_range_names_the_report_and_the_context(tmp_path, bad):
+    spec = _copy_model(tmp_path, "kent2021", {"E": bad})
+    with pytest.raises(ValueError, match=r"kent2021\.fit\.json: context_range\.E: expected"):
+        trained_context_range(spec)
+
+
+def test_the_shipped_reports_record_no_range_or_the_paper_range():
+    # the paper-range models were fitted on E <= 0.1 m: clipping there is unchanged
+    for name in ("fig5", "kent2021", "fig5_legacy"):
+        assert trained_context_range(models_dir() / f"{name}.json")["E"] == (0.0, 0.1)
 
 
 def test_non_finite_contexts_fall_to_the_bottom_of_their_range(kent):
