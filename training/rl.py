@@ -199,6 +199,8 @@ class PolicyEpisodes:
     fixed: tuple[tuple[str, float], ...]
     episodes: tuple[tuple[int, int, int], ...]
     formulation: str | None = None  # passed to gymnasium.make when set
+    # the graph's training range of E (m) and B (1/m): (name, (lo, hi)), ...
+    context_range: tuple[tuple[str, tuple[float, float]], ...] = ()
 
     def run(self) -> list[dict[str, Any]]:
         import gymnasium
@@ -221,7 +223,8 @@ class PolicyEpisodes:
                 env = envs[variant]
                 if policy is None:
                     keys = _scalar_keys(env.observation_space)
-                    policy = GraphPolicy(graph, keys, fixed=dict(self.fixed))
+                    policy = GraphPolicy(graph, keys, fixed=dict(self.fixed),
+                                         context_range=dict(self.context_range))  # fmt: skip
                     policy.load_weights_bytes(self.weights)
                 out.append(_run_episode(env, policy, reset_seed, sample_seed))
         finally:
@@ -440,7 +443,8 @@ def train_rl(
         raise
 
     keys, sample_obs = _probe_variants(config, formulation)
-    policy = GraphPolicy(graph, keys, fixed=dict(config.fixed))
+    context_range = graph_context_range(config.graph)
+    policy = GraphPolicy(graph, keys, fixed=dict(config.fixed), context_range=context_range)
     value = ValueNetwork(observation_features(sample_obs).size, config.ppo.value_hidden,
                          seed_of(config.ppo.seed, 2**31 - 1))  # fmt: skip
     optimizer = make_optimizer(policy, value, config.ppo)
@@ -456,6 +460,7 @@ def train_rl(
     try:
         _train_loop(config, out, policy, value, optimizer, log, spec_text, formulation, progress,
                     deferred or contextlib.nullcontext)  # fmt: skip
+        _write_policy_report(out, config, context_range)
     finally:
         torch.set_num_threads(threads)
     _write_log(out / "log.csv", log)
@@ -463,6 +468,26 @@ def train_rl(
     plot_learning_curve(log, out / "learning_curve.png", _curve_block(config))
     return {"out": str(out), "updates": len(log), "policy": str(out / "policy.json"),
             "log": log[-1] if log else None}  # fmt: skip
+
+
+def graph_context_range(graph: str) -> dict[str, tuple[float, float]]:
+    """The contexts' training range of ``graph`` (a preset or a spec file): the range its
+    fit report records (``sim.control.inference_controllers.trained_context_range``), so
+    the policy clips E and |B| as the controller built from the same graph does."""
+    from sim.control.inference_controllers import trained_context_range
+    from training.models import PRESETS, pretrained_path
+
+    return trained_context_range(pretrained_path(graph) if graph in PRESETS else graph)
+
+
+def _write_policy_report(out: Path, config: RLConfig, context_range) -> None:
+    """``policy.fit.json`` beside ``policy.json``: the trained range travels with the
+    fine-tuned graph (a controller built from it clips as the policy did)."""
+    report = {
+        "what": f"RL fine-tune of {config.graph} (gaitgraph train rl)",
+        "context_range": {k: [float(lo), float(hi)] for k, (lo, hi) in context_range.items()},
+    }
+    write_atomic(out / "policy.fit.json", (json.dumps(report, indent=2) + "\n").encode())
 
 
 def _probe_variants(config: RLConfig, formulation: str | None) -> tuple[tuple[str, ...], dict]:
@@ -512,6 +537,7 @@ def _train_loop(
                     config.fixed,
                     tuple(seeds[i::chunks]),
                     formulation,
+                    tuple(sorted(policy.context_range.items())),
                 )  # fmt: skip
                 for i in range(chunks)
             ]

@@ -281,6 +281,33 @@ def test_the_result_is_an_ordinary_spec_with_safetensors(tmp_path):
             assert torch.equal(t, ckpt[f"policy/{f.name}/{key}"])
 
 
+def test_the_policy_clips_to_the_graphs_trained_range_in_workers_and_says_so(tmp_path):
+    from dataclasses import replace
+
+    from pgm.spec import graph_to_spec, save_graph
+    from sim.control.inference_controllers import trained_context_range
+    from training.rl import PolicyEpisodes
+
+    spec = tmp_path / "graph" / "steps.json"
+    spec.parent.mkdir()
+    save_graph(_step_length_graph(), spec)
+    (spec.parent / "steps.fit.json").write_text(json.dumps({"context_range": {"B": [0, 0.5]}}))
+    out = tmp_path / "run"
+    config = replace(_tiny(updates=1), graph=str(spec))
+    train_rl(config, out, graph=_step_length_graph())
+    assert trained_context_range(out / "policy.json") == {"E": (0.0, 0.1), "B": (0.0, 0.5)}
+    # a worker's unit of work clips as the policy does: |B| of U(-1, 1) draws, at most 0.5
+    policy = GraphPolicy(_step_length_graph(), ("B",), fixed=FIXED)
+    task = PolicyEpisodes(
+        json.dumps(graph_to_spec(policy.graph)), policy.weights_bytes(), ENV_ID,
+        config.variants, config.fixed, ((1, 2, 0), (3, 4, 0)), None, (("B", (0.0, 0.5)),),
+    )  # fmt: skip
+    contexts = np.concatenate([e["contexts"] for e in task.run()])
+    assert contexts.max() == 0.5 and contexts.min() >= 0.0
+    unclipped = replace(task, context_range=())
+    assert np.concatenate([e["contexts"] for e in unclipped.run()]).max() > 0.5
+
+
 def test_config_errors_are_named():
     with pytest.raises(ValueError, match="rl.ppo: unknown key 'lr'"):
         RLConfig.from_dict({"ppo": {"lr": 0.1}})
