@@ -38,6 +38,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from training.fit_batched import train_stacked
+from training.torch_threads import one_thread
+
 __all__ = [
     "DEFAULT_WEIGHT_DECAY_GRID",
     "FactorFit",
@@ -213,6 +216,12 @@ def fit_graph(
     unknown = set(decays) - {f.name for f in graph.neural_factors()}
     if unknown:
         raise ValueError(f"weight_decays: no neural factor named {sorted(unknown)}")
+    with one_thread():
+        return _fit_factors(graph, rows, config, decays)
+
+
+def _fit_factors(graph, rows, config: FitConfig, decays: Mapping[str, float]) -> dict:
+    """:func:`fit_graph` on torch's current thread count, arguments checked."""
     return {
         f.name: _train_factor(graph, f, rows, config, decays.get(f.name, config.weight_decay))
         for f in graph.neural_factors()
@@ -244,12 +253,18 @@ def select_weight_decays(
     rows: Sequence[Mapping[str, Any]],
     grid: Sequence[float] = DEFAULT_WEIGHT_DECAY_GRID,
     config: FitConfig = FitConfig(),
+    batched: bool = True,
 ) -> WeightDecaySelection:
     """Choose each neural factor's weight decay by seeded ``config.folds``-fold CV.
 
     Every fold trains a fresh ``graph_factory()`` per grid value on the other folds and
     scores each factor's mean log-likelihood on the fold; per factor the grid value with
     the best row-weighted mean wins, ties to the larger value (the simpler model).
+
+    ``batched=True`` trains a factor's (folds × grid) networks together as one stacked
+    model (:func:`training.fit_batched.train_stacked`): the same trainings, equal up to
+    float rounding, at a fraction of the CPU. ``batched=False`` trains them one after
+    another (the reference).
     """
     grid = sorted({float(w) for w in grid})
     if not grid or any(not (w >= 0 and math.isfinite(w)) for w in grid):
@@ -258,20 +273,62 @@ def select_weight_decays(
         raise ValueError(f"rows: {len(rows)} rows are too few for {config.folds} folds")
     order = np.random.default_rng(config.seed).permutation(len(rows))
     folds = np.array_split(order, config.folds)
-    totals: dict[str, dict[float, float]] = {}
+    trains = []
     for held_idx in folds:
         held_set = set(held_idx.tolist())
-        held = [rows[i] for i in held_idx]
-        train = [rows[i] for i in order if i not in held_set]
-        for w in grid:
-            graph = graph_factory()
-            fit_graph(graph, train, replace(config, weight_decay=w))
-            for f in graph.neural_factors():
-                per_factor = totals.setdefault(f.name, {v: 0.0 for v in grid})
-                per_factor[w] += _mean_loglik(graph, f, held) * len(held)
+        trains.append([int(i) for i in order if i not in held_set])
+    run = _cv_totals_batched if batched else _cv_totals_sequential
+    with one_thread():
+        totals = run(graph_factory, rows, grid, folds, trains, config)
     cv = {f: {w: t / len(rows) for w, t in table.items()} for f, table in totals.items()}
     chosen = {f: max(sorted(table, reverse=True), key=table.__getitem__) for f, table in cv.items()}
     return WeightDecaySelection(chosen=chosen, cv_loglik=cv, folds=config.folds)
+
+
+def _cv_totals_sequential(graph_factory, rows, grid, folds, trains, config):
+    """factor → {decay: Σ over folds of (held-out mean log-likelihood × held rows)}."""
+    totals: dict[str, dict[float, float]] = {}
+    for held_idx, train_idx in zip(folds, trains):
+        held = [rows[i] for i in held_idx]
+        train = [rows[i] for i in train_idx]
+        for w in grid:
+            graph = graph_factory()
+            _fit_factors(graph, train, replace(config, weight_decay=w), {})
+            for f in graph.neural_factors():
+                per_factor = totals.setdefault(f.name, {v: 0.0 for v in grid})
+                per_factor[w] += _mean_loglik(graph, f, held) * len(held)
+    return totals
+
+
+def _cv_totals_batched(graph_factory, rows, grid, folds, trains, config):
+    """:func:`_cv_totals_sequential` with each factor's networks trained as one stack.
+
+    One fresh graph per (fold, decay), as the sequential loop makes, supplies each
+    model's initial weights; the sums run in the same order (folds, then decays).
+    """
+    models = [(k, w) for k in range(len(folds)) for w in grid]
+    graphs = [graph_factory() for _ in models]
+    train_rows = [torch.as_tensor(trains[k], dtype=torch.int64) for k, _ in models]
+    totals: dict[str, dict[float, float]] = {}
+    for f in graphs[0].neural_factors():
+        ctx, onehot, target = _design(graphs[0], f, rows)
+        stack = train_stacked(
+            [g.factor(f.name).network for g in graphs],
+            ctx,
+            onehot,
+            target,
+            train_rows,
+            [w for _, w in models],
+            config.epochs,
+            config.learning_rate,
+        )
+        logp = stack.log_probs(ctx, onehot)  # (M, N, S)
+        picked = logp.gather(2, target.expand(len(models), -1)[..., None]).squeeze(2)
+        per_factor = totals.setdefault(f.name, {v: 0.0 for v in grid})
+        for i, (k, w) in enumerate(models):
+            held = torch.as_tensor(folds[k], dtype=torch.int64)
+            per_factor[w] += float(picked[i, held].mean()) * len(held)
+    return totals
 
 
 def heldout_report(
@@ -279,12 +336,13 @@ def heldout_report(
     rows: Sequence[Mapping[str, Any]],
     config: FitConfig = FitConfig(),
     weight_decay_grid: Sequence[float] | None = None,
+    batched: bool = True,
 ) -> FitReport:
     """Train a fresh graph (``graph_factory()``) on a seeded split and compare held-out fit.
 
     With ``weight_decay_grid``, the factors' weight decays are selected by cross-validation
     on the training split alone (:func:`select_weight_decays`); otherwise every factor
-    uses ``config.weight_decay``.
+    uses ``config.weight_decay``. ``batched`` is :func:`select_weight_decays`'.
     """
     rng = np.random.default_rng(config.seed)
     order = rng.permutation(len(rows))
@@ -294,7 +352,7 @@ def heldout_report(
     held = [rows[i] for i in order[:n_hold]]
     train = [rows[i] for i in order[n_hold:]]
     decays = (
-        select_weight_decays(graph_factory, train, weight_decay_grid, config).chosen
+        select_weight_decays(graph_factory, train, weight_decay_grid, config, batched).chosen
         if weight_decay_grid
         else {}
     )

@@ -92,6 +92,7 @@ def fit_preset(
     config: FitConfig = FitConfig(),
     weight_decay_grid: Sequence[float] | None = DEFAULT_WEIGHT_DECAY_GRID,
     formulation: str | None = None,
+    batched: bool = True,
 ) -> dict[str, Any]:
     """Held-out report, then train on all rows and save spec + safetensors; return a summary.
 
@@ -102,6 +103,9 @@ def fit_preset(
     Each factor's weight decay is chosen by cross-validation over ``weight_decay_grid``
     on all rows (the held-out report repeats the choice on its training split alone);
     ``weight_decay_grid=None`` uses ``config.weight_decay`` for every factor.
+    ``batched=False`` trains the cross-validation's networks one by one instead of as
+    one stack per factor (:func:`training.fit.select_weight_decays`; same result up to
+    float rounding, several times the CPU).
     """
     from pgm.spec import save_graph
 
@@ -116,9 +120,9 @@ def fit_preset(
             f"found rows of {sorted(wrong)}"
         )
     factory = preset.factory(seed=config.seed)
-    report = heldout_report(factory, rows, config, weight_decay_grid)
+    report = heldout_report(factory, rows, config, weight_decay_grid, batched)
     selection = (
-        select_weight_decays(factory, rows, weight_decay_grid, config)
+        select_weight_decays(factory, rows, weight_decay_grid, config, batched)
         if weight_decay_grid
         else None
     )

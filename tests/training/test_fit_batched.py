@@ -1,0 +1,134 @@
+"""The batched cross-validation (training/fit_batched.py) against the sequential reference.
+
+Both fit parts of the real fig5 graph (its own factors, seeds and networks) on the shipped
+proposed mapping. The factors of a graph train independently, so a part of fig5 gives each
+of its factors exactly what the whole graph gives it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+import torch
+
+from cpg import DEFAULT_DOMAINS
+from pgm.factors import NeuralFactor
+from pgm.graph import FactorGraph
+from pgm.presets import fig5_graph
+from training.fit import (
+    FitConfig,
+    _design,
+    fit_graph,
+    heldout_report,
+    select_weight_decays,
+)
+from training.fit_batched import train_stacked
+from training.mapping import mapping_path, read_mapping
+from training.models import models_dir
+
+#: |batched - sequential| allowed, nats per row: float32 rounding of differently ordered
+#: sums, grown over the Adam steps (measured ≤ 2e-7 here; docs/training.md).
+TIGHT = 1e-5
+
+
+def _fig5_part(names, seed: int = 0):
+    """A factory of the fig5 graph restricted to the factors ``names`` (their variables)."""
+    domains = {k: list(v) for k, v in DEFAULT_DOMAINS.items()}
+
+    def build() -> FactorGraph:
+        full = fig5_graph(domains, seed=seed)
+        factors = [
+            NeuralFactor(f.name, f.scope, f.context, f.hidden, f.seed)
+            for f in full.factors
+            if f.name in names
+        ]
+        used = {v for f in factors for v in f.scope}
+        variables = [v for v in full.variables if v.name in used]
+        return FactorGraph(variables, factors, contexts=["E", "B"])
+
+    return build
+
+
+@pytest.fixture(scope="module")
+def rows() -> list[dict]:
+    return read_mapping(mapping_path("proposed"))
+
+
+SMALL = FitConfig(epochs=60, folds=3, seed=0)
+GRID = (0.001, 0.03, 0.3)
+PART = ("a1", "a2", "k2", "k3")  # no hidden layer, one conditioning variable, hidden [10]
+
+
+def test_stacked_networks_end_where_one_by_one_training_ends(rows):
+    config = replace(SMALL, epochs=40)
+    train_idx = [list(range(0, 150)), list(range(30, 210)), list(range(0, 210, 2))]
+    decays = [0.001, 0.3, 0.03]
+    for name in ("a2", "k3"):
+        factory = _fig5_part((name,))
+        graphs = [factory() for _ in decays]
+        ctx, onehot, target = _design(graphs[0], graphs[0].factor(name), rows)
+        stack = train_stacked(
+            [g.factor(name).network for g in graphs],
+            ctx,
+            onehot,
+            target,
+            [torch.tensor(t) for t in train_idx],
+            decays,
+            config.epochs,
+            config.learning_rate,
+        )
+        stack.copy_into([g.factor(name).network for g in graphs])
+        for i, (t, w) in enumerate(zip(train_idx, decays)):
+            ref = factory()
+            train_ll = fit_graph(ref, [rows[j] for j in t], config, {name: w})[name]
+            assert float(stack.train_loglik[i]) == pytest.approx(train_ll, abs=TIGHT)
+            got = graphs[i].factor(name).network.state_dict()
+            for key, want in ref.factor(name).network.state_dict().items():
+                torch.testing.assert_close(got[key], want, rtol=0, atol=1e-4, msg=key)
+
+
+def test_batched_cross_validation_equals_the_sequential_one(rows):
+    factory = _fig5_part(PART)
+    seq = select_weight_decays(factory, rows, GRID, SMALL, batched=False)
+    bat = select_weight_decays(factory, rows, GRID, SMALL, batched=True)
+    assert bat.chosen == seq.chosen
+    assert set(bat.cv_loglik) == set(PART)
+    for f, table in seq.cv_loglik.items():
+        for w, value in table.items():
+            assert bat.cv_loglik[f][w] == pytest.approx(value, abs=TIGHT), (f, w)
+    # the decays matter here, so equal tables are not equal by indifference
+    assert max(seq.cv_loglik["k3"].values()) - min(seq.cv_loglik["k3"].values()) > 0.01
+
+
+def test_batched_heldout_report_equals_the_sequential_one(rows):
+    factory = _fig5_part(("a2", "k3"))
+    config = replace(SMALL, epochs=40)
+    seq = heldout_report(factory, rows, config, GRID, batched=False)
+    bat = heldout_report(factory, rows, config, GRID, batched=True)
+    assert bat.weight_decays == seq.weight_decays
+    assert (bat.rows_train, bat.rows_heldout) == (seq.rows_train, seq.rows_heldout)
+    for b, s in zip(bat.factors, seq.factors):
+        assert b.factor == s.factor
+        assert b.train_loglik == pytest.approx(s.train_loglik, abs=TIGHT)
+        assert b.heldout_loglik == pytest.approx(s.heldout_loglik, abs=TIGHT)
+        assert b.marginal_loglik == s.marginal_loglik
+
+
+#: |batched - committed fig5.fit.json|, nats per row. The committed table was made by the
+#: sequential code on another machine; the sequential code here differs from it by up to
+#: ... (docs/training.md, "Batched cross-validation").
+COMMITTED = 2e-2
+
+
+def test_batched_selection_reproduces_the_shipped_fig5_fit(rows):
+    names = ("h", "a2", "k3")
+    committed = json.loads((models_dir() / "fig5.fit.json").read_text())
+    assert committed["rows"] == len(rows) and committed["config"] == FitConfig().__dict__
+    ref = committed["weight_decay_selection"]
+    got = select_weight_decays(_fig5_part(names), rows, config=FitConfig())
+    for f in names:
+        assert got.chosen[f] == ref["chosen"][f], f
+        for w, value in ref["cv_loglik"][f].items():
+            assert got.cv_loglik[f][float(w)] == pytest.approx(value, abs=COMMITTED), (f, w)
