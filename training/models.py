@@ -140,6 +140,7 @@ def fit_preset(
         "weights": _display_path(Path(weights)),
         "config": config.__dict__,
         "weight_decay_selection": selection.as_dict() if selection else None,
+        "cross_validation": "batched" if batched else "sequential",
         "heldout": report.as_dict(),
         "train_loglik_all_rows": train_ll,
     }

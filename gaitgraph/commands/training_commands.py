@@ -80,9 +80,18 @@ def plot_field(curvature: float, out_file: str, extent: float | None, as_json: b
     help="The formulation of the mapping each graph is fitted on (default: each preset's "
     "own; another is an ablation, e.g. fig5 on the legacy mapping).",
 )
+@click.option(
+    "--sequential-cv",
+    is_flag=True,
+    help="Train the cross-validation's networks one at a time (the reference; the default "
+    "trains each factor's networks as one stack: same result up to float rounding, several "
+    "times less CPU).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
-def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed, as_json) -> None:
+def train_fit(
+    graphs, mappings, out_dir, epochs, weight_decay, formulation, sequential_cv, seed, as_json
+) -> None:
     """Fit the factor networks of the presets on the GA mappings and save them."""
     from training.fit import DEFAULT_WEIGHT_DECAY_GRID, FitConfig
     from training.models import fit_preset
@@ -103,7 +112,9 @@ def train_fit(graphs, mappings, out_dir, epochs, weight_decay, formulation, seed
         if mapping is not None and not Path(mapping).is_file():
             raise UserError(f"--mapping: no such file: {mapping}")
         try:
-            summary = fit_preset(name, mapping, out_dir, config, grid, formulation=formulation)
+            summary = fit_preset(
+                name, mapping, out_dir, config, grid, formulation, batched=not sequential_cv
+            )
         except ValueError as exc:  # a mapping of another formulation, named
             raise UserError(str(exc)) from None
         results.append(summary)

@@ -127,6 +127,29 @@ def test_train_fit_from_the_command_line_writes_a_loadable_model(ga_reference, t
     assert {"d", "k2", "a1", "b", "h"} <= {v.name for v in graph.variables}
 
 
+def test_train_fit_cross_validates_batched_by_default_and_sequentially_on_request(
+    cli_main, ga_reference, tmp_path
+):
+    import json
+
+    fits = {}
+    for flag in ((), ("--sequential-cv",)):
+        out = tmp_path / ("seq" if flag else "batched")
+        code, stdout, err = cli_main(
+            "train", "fit", "--graph", "fig5", "--mapping", str(ga_reference), "--out-dir",
+            str(out), "--epochs", "5", *flag, "--json",
+        )  # fmt: skip
+        assert code == 0, err
+        (fit,) = json.loads(stdout)["fits"]
+        fits[fit["cross_validation"]] = json.loads((out / "fig5.fit.json").read_text())
+    batched, seq = fits["batched"], fits["sequential"]
+    assert batched["weight_decay_selection"]["chosen"] == seq["weight_decay_selection"]["chosen"]
+    for f, table in seq["weight_decay_selection"]["cv_loglik"].items():
+        for w, value in table.items():
+            got = batched["weight_decay_selection"]["cv_loglik"][f][w]
+            assert abs(got - value) <= 1e-5, (f, w)
+
+
 def test_an_interrupt_before_the_first_checkpoint_says_to_run_again(tmp_path):
     from gaitgraph.commands.training_commands import ga_interrupted_message
 

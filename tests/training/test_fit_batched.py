@@ -29,7 +29,7 @@ from training.mapping import mapping_path, read_mapping
 from training.models import models_dir
 
 #: |batched - sequential| allowed, nats per row: float32 rounding of differently ordered
-#: sums, grown over the Adam steps (measured ≤ 2e-7 here; docs/training.md).
+#: sums, grown over the Adam steps (measured ≤ 8e-8 here; docs/training.md).
 TIGHT = 1e-5
 
 
@@ -117,9 +117,13 @@ def test_batched_heldout_report_equals_the_sequential_one(rows):
 
 
 #: |batched - committed fig5.fit.json|, nats per row. The committed table was made by the
-#: sequential code on another machine; the sequential code here differs from it by up to
-#: ... (docs/training.md, "Batched cross-validation").
-COMMITTED = 2e-2
+#: sequential code on another machine. Softmax regressions (no hidden layer) agree to
+#: float32 rounding (measured ≤ 7e-8); the hidden-layer k factors amplify rounding at small
+#: decays, where they over-fit: the sequential code here differs from the committed table
+#: by up to 7e-3 and the batched by up to 1.2e-2 (at decay 0.01), both ≤ 6e-4 at the
+#: decays they choose (docs/training.md, "Batched cross-validation").
+COMMITTED_SOFTMAX = 1e-6
+COMMITTED_HIDDEN = 2e-2
 
 
 def test_batched_selection_reproduces_the_shipped_fig5_fit(rows):
@@ -127,8 +131,12 @@ def test_batched_selection_reproduces_the_shipped_fig5_fit(rows):
     committed = json.loads((models_dir() / "fig5.fit.json").read_text())
     assert committed["rows"] == len(rows) and committed["config"] == FitConfig().__dict__
     ref = committed["weight_decay_selection"]
-    got = select_weight_decays(_fig5_part(names), rows, config=FitConfig())
+    factory = _fig5_part(names)
+    got = select_weight_decays(factory, rows, config=FitConfig())
+    hidden = {f.name: bool(f.hidden) for f in factory().neural_factors()}
+    assert hidden == {"h": False, "a2": False, "k3": True}
     for f in names:
         assert got.chosen[f] == ref["chosen"][f], f
+        tol = COMMITTED_HIDDEN if hidden[f] else COMMITTED_SOFTMAX
         for w, value in ref["cv_loglik"][f].items():
-            assert got.cv_loglik[f][float(w)] == pytest.approx(value, abs=COMMITTED), (f, w)
+            assert got.cv_loglik[f][float(w)] == pytest.approx(value, abs=tol), (f, w)
