@@ -25,7 +25,10 @@ value). One decay for every factor under-fits some and over-fits others: the shi
 mappings have 7 rows per (E, B), and with the former fixed 0.1 the fig5 step-length
 factors were pulled to their marginals, so the inferred step lengths hardly followed B
 (docs/training.md, "Regularisation"). :func:`heldout_report` selects on its training
-split only, so its held-out figures are not used for the choice.
+split only, so its held-out figures are not used for the choice. The (folds × grid)
+networks of a factor are trained together as one stacked model by default
+(:mod:`training.fit_batched`; ``batched=False`` is the one-by-one reference), and a fit
+runs on one torch thread (:mod:`training.torch_threads`).
 """
 
 from __future__ import annotations

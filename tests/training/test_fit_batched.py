@@ -117,7 +117,7 @@ def test_batched_heldout_report_equals_the_sequential_one(rows):
 
 
 #: |batched - committed fig5.fit.json|, nats per row. The committed table was made by the
-#: sequential code on another machine. Softmax regressions (no hidden layer) agree to
+#: same sequential code and torch in an earlier session (another environment). Softmax regressions (no hidden layer) agree to
 #: float32 rounding (measured ≤ 7e-8); the hidden-layer k factors amplify rounding at small
 #: decays, where they over-fit: the sequential code here differs from the committed table
 #: by up to 7e-3 and the batched by up to 1.2e-2 (at decay 0.01), both ≤ 6e-4 at the
