@@ -1,8 +1,8 @@
 """The batched cross-validation (training/fit_batched.py) against the sequential reference.
 
-Both fit parts of the real fig5 graph (its own factors, seeds and networks) on the shipped
-proposed mapping. The factors of a graph train independently, so a part of fig5 gives each
-of its factors exactly what the whole graph gives it.
+Both fit parts of the real fig5 (and kent2021) graph (their own factors, seeds and
+networks) on the shipped proposed mapping. The factors of a graph train independently,
+so a part of a graph gives each of its factors exactly what the whole graph gives it.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import torch
 from cpg import DEFAULT_DOMAINS
 from pgm.factors import NeuralFactor
 from pgm.graph import FactorGraph
-from pgm.presets import fig5_graph
+from pgm.presets import fig5_graph, kent2021_graph
 from training.fit import (
     FitConfig,
     _design,
@@ -33,12 +33,13 @@ from training.models import models_dir
 TIGHT = 1e-5
 
 
-def _fig5_part(names, seed: int = 0):
-    """A factory of the fig5 graph restricted to the factors ``names`` (their variables)."""
+def _part(names, seed: int = 0, preset=fig5_graph):
+    """A factory of the ``preset`` graph restricted to the factors ``names`` (their
+    variables)."""
     domains = {k: list(v) for k, v in DEFAULT_DOMAINS.items()}
 
     def build() -> FactorGraph:
-        full = fig5_graph(domains, seed=seed)
+        full = preset(domains, seed=seed)
         factors = [
             NeuralFactor(f.name, f.scope, f.context, f.hidden, f.seed)
             for f in full.factors
@@ -61,36 +62,39 @@ GRID = (0.001, 0.03, 0.3)
 PART = ("a1", "a2", "k2", "k3")  # no hidden layer, one conditioning variable, hidden [10]
 
 
-def test_stacked_networks_end_where_one_by_one_training_ends(rows):
+@pytest.mark.parametrize(
+    "preset, name",
+    [(fig5_graph, "a2"), (fig5_graph, "k3"), (kent2021_graph, "k3")],  # hidden [], [10], [32, 32]
+)
+def test_stacked_networks_end_where_one_by_one_training_ends(rows, preset, name):
     config = replace(SMALL, epochs=40)
     train_idx = [list(range(0, 150)), list(range(30, 210)), list(range(0, 210, 2))]
     decays = [0.001, 0.3, 0.03]
-    for name in ("a2", "k3"):
-        factory = _fig5_part((name,))
-        graphs = [factory() for _ in decays]
-        ctx, onehot, target = _design(graphs[0], graphs[0].factor(name), rows)
-        stack = train_stacked(
-            [g.factor(name).network for g in graphs],
-            ctx,
-            onehot,
-            target,
-            [torch.tensor(t) for t in train_idx],
-            decays,
-            config.epochs,
-            config.learning_rate,
-        )
-        stack.copy_into([g.factor(name).network for g in graphs])
-        for i, (t, w) in enumerate(zip(train_idx, decays)):
-            ref = factory()
-            train_ll = fit_graph(ref, [rows[j] for j in t], config, {name: w})[name]
-            assert float(stack.train_loglik[i]) == pytest.approx(train_ll, abs=TIGHT)
-            got = graphs[i].factor(name).network.state_dict()
-            for key, want in ref.factor(name).network.state_dict().items():
-                torch.testing.assert_close(got[key], want, rtol=0, atol=1e-4, msg=key)
+    factory = _part((name,), preset=preset)
+    graphs = [factory() for _ in decays]
+    ctx, onehot, target = _design(graphs[0], graphs[0].factor(name), rows)
+    stack = train_stacked(
+        [g.factor(name).network for g in graphs],
+        ctx,
+        onehot,
+        target,
+        [torch.tensor(t) for t in train_idx],
+        decays,
+        config.epochs,
+        config.learning_rate,
+    )
+    stack.copy_into([g.factor(name).network for g in graphs])
+    for i, (t, w) in enumerate(zip(train_idx, decays)):
+        ref = factory()
+        train_ll = fit_graph(ref, [rows[j] for j in t], config, {name: w})[name]
+        assert float(stack.train_loglik[i]) == pytest.approx(train_ll, abs=TIGHT)
+        got = graphs[i].factor(name).network.state_dict()
+        for key, want in ref.factor(name).network.state_dict().items():
+            torch.testing.assert_close(got[key], want, rtol=0, atol=1e-4, msg=key)
 
 
 def test_batched_cross_validation_equals_the_sequential_one(rows):
-    factory = _fig5_part(PART)
+    factory = _part(PART)
     seq = select_weight_decays(factory, rows, GRID, SMALL, batched=False)
     bat = select_weight_decays(factory, rows, GRID, SMALL, batched=True)
     assert bat.chosen == seq.chosen
@@ -103,7 +107,7 @@ def test_batched_cross_validation_equals_the_sequential_one(rows):
 
 
 def test_batched_heldout_report_equals_the_sequential_one(rows):
-    factory = _fig5_part(("a2", "k3"))
+    factory = _part(("a2", "k3"))
     config = replace(SMALL, epochs=40)
     seq = heldout_report(factory, rows, config, GRID, batched=False)
     bat = heldout_report(factory, rows, config, GRID, batched=True)
@@ -117,11 +121,12 @@ def test_batched_heldout_report_equals_the_sequential_one(rows):
 
 
 #: |batched - committed fig5.fit.json|, nats per row. The committed table was made by the
-#: same sequential code and torch in an earlier session (another environment). Softmax regressions (no hidden layer) agree to
-#: float32 rounding (measured ≤ 7e-8); the hidden-layer k factors amplify rounding at small
-#: decays, where they over-fit: the sequential code here differs from the committed table
-#: by up to 7e-3 and the batched by up to 1.2e-2 (at decay 0.01), both ≤ 6e-4 at the
-#: decays they choose (docs/training.md, "Batched cross-validation").
+#: same sequential code and torch in an earlier session (another environment). Softmax
+#: regressions (no hidden layer) agree to float32 rounding (measured ≤ 7e-8); the
+#: hidden-layer k factors amplify rounding at small decays, where they over-fit: the
+#: sequential code here differs from the committed table by up to 7e-3 and the batched by
+#: up to 1.2e-2 (at decay 0.01), the batched ≤ 6e-4 at the decays they choose
+#: (docs/training.md, "Batched cross-validation").
 COMMITTED_SOFTMAX = 1e-6
 COMMITTED_HIDDEN = 2e-2
 
@@ -131,7 +136,7 @@ def test_batched_selection_reproduces_the_shipped_fig5_fit(rows):
     committed = json.loads((models_dir() / "fig5.fit.json").read_text())
     assert committed["rows"] == len(rows) and committed["config"] == FitConfig().__dict__
     ref = committed["weight_decay_selection"]
-    factory = _fig5_part(names)
+    factory = _part(names)
     got = select_weight_decays(factory, rows, config=FitConfig())
     hidden = {f.name: bool(f.hidden) for f in factory().neural_factors()}
     assert hidden == {"h": False, "a2": False, "k3": True}
