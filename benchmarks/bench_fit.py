@@ -15,7 +15,8 @@ shipped mapping ``training/data/mapping_proposed.csv`` with the shipped settings
    thread (what the fit now runs on), with ``--thread-epochs`` steps per network (fewer
    than 300, to keep the slow side short), and whether the two tables are equal.
 
-Run: nice -n 5 .venv/bin/python benchmarks/bench_fit.py [--thread-epochs 30]
+Run: nice -n 5 .venv/bin/python benchmarks/bench_fit.py [--thread-epochs 30] [--epochs 300]
+(the committed table is for 300 epochs; other ``--epochs`` only check that it runs)
 """
 
 from __future__ import annotations
@@ -53,10 +54,11 @@ def _max_diff(a: dict, b: dict) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--thread-epochs", type=int, default=30)
+    parser.add_argument("--epochs", type=int, default=FitConfig().epochs, help="a quick look")
     args = parser.parse_args()
     rows = read_mapping(mapping_path("proposed"))
     factory = PRESETS["fig5"].factory(seed=0)
-    config = FitConfig()
+    config = FitConfig(epochs=args.epochs)
     committed = json.loads((Path(models_dir()) / "fig5.fit.json").read_text())
     ref = committed["weight_decay_selection"]
     ref_cv = {f: {float(w): v for w, v in t.items()} for f, t in ref["cv_loglik"].items()}
