@@ -87,10 +87,26 @@ def plot_field(curvature: float, out_file: str, extent: float | None, as_json: b
     help="File stem of the outputs per --graph, in the same order (default: the preset's "
     "name; e.g. fig5_range, so the shipped fig5 stays beside it).",
 )
+@click.option(
+    "--sequential-cv",
+    is_flag=True,
+    help="Train the cross-validation's networks one at a time (the reference; the default "
+    "trains each factor's networks as one stack: same result up to float rounding, several "
+    "times less CPU).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
 def train_fit(
-    graphs, mappings, out_dir, epochs, weight_decay, formulation, stems, seed, as_json
+    graphs,
+    mappings,
+    out_dir,
+    epochs,
+    weight_decay,
+    formulation,
+    stems,
+    sequential_cv,
+    seed,
+    as_json,
 ) -> None:
     """Fit the factor networks of the presets on the GA mappings and save them."""
     from training.fit import DEFAULT_WEIGHT_DECAY_GRID, FitConfig
@@ -116,7 +132,7 @@ def train_fit(
         try:
             summary = fit_preset(
                 name, mapping, out_dir, config, grid, formulation=formulation,
-                stem=stems[i] if stems else None,
+                stem=stems[i] if stems else None, batched=not sequential_cv,
             )  # fmt: skip
         except ValueError as exc:  # a mapping of another formulation or a bad name, named
             raise UserError(str(exc)) from None
