@@ -2,7 +2,7 @@
 
 The factor networks are tiny (at most a few thousand weights, a few hundred rows): a
 second intra-op thread gives them no speed, and its spin-waiting between operations cost
-16x the CPU of one thread for fig5's sequential cross-validation on the loaded 2-core
+9-16x the CPU of one thread for fig5's sequential cross-validation on the loaded 2-core
 machine (docs/training.md, "Batched cross-validation and the CPU cost of a fit"). The
 results did not depend on the count there (cv_loglik tables bit for bit equal,
 ``benchmarks/bench_fit.py``).
