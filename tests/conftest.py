@@ -12,6 +12,8 @@ count; the profile's count is used otherwise, so ``fuzz`` scales them.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import re
 from pathlib import Path
@@ -87,3 +89,26 @@ def children_left():
     """``children_left(timeout_s=5) -> list``: this process's child processes still alive
     after waiting up to ``timeout_s`` for their bookkeeping (workers a test stopped)."""
     return _children_left
+
+
+def _run_main(*args: str) -> tuple[int, str, str]:
+    from gaitgraph.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(list(args))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 1
+        else:
+            code = 0
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="session")
+def cli_main():
+    """``cli_main(*args) -> (exit code, stdout, stderr)``: the console script's ``main`` run
+    in this process (no seconds of importing torch per call, as a subprocess pays). One
+    test per entry point keeps the installed script (``test_console_script_end_to_end``)
+    and the interrupt tests keep real child processes."""
+    return _run_main

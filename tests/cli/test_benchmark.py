@@ -6,9 +6,8 @@ import csv
 import io
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -184,14 +183,12 @@ kind = "boards"
 """
 
 
-def evaluate(*args, timeout=300):
-    return subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "evaluate", *map(str, args)],
-        capture_output=True, text=True, timeout=timeout, cwd=ROOT,
-    )  # fmt: skip
+def test_a_small_benchmark_runs_end_to_end_with_the_camera(tmp_path, cli_main, monkeypatch):
+    def evaluate(*args):  # the command's main in this process (tests/conftest.py)
+        code, stdout, stderr = cli_main("evaluate", *map(str, args))
+        return SimpleNamespace(returncode=code, stdout=stdout, stderr=stderr)
 
-
-def test_a_small_benchmark_runs_end_to_end_with_the_camera(tmp_path):
+    monkeypatch.chdir(ROOT)
     config = tmp_path / "tiny.toml"
     config.write_text(TINY)
     out = tmp_path / "bench"

@@ -1,26 +1,23 @@
-"""`gaitgraph demo` as the README runs it: the main job, end to end (about 15 s)."""
+"""`gaitgraph demo` as the README runs it: the main job, end to end (about 15 s).
+
+The command's ``main`` runs in the test process (``cli_main``): the same code as the
+console script without the seconds of a fresh interpreter importing torch; the installed
+script itself is run by ``test_console_script_end_to_end``."""
 
 from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import imageio.v3 as iio
 import numpy as np
 
 
-def test_the_demo_main_job_follows_the_path_and_writes_plot_and_gif(tmp_path):
+def test_the_demo_main_job_follows_the_path_and_writes_plot_and_gif(tmp_path, cli_main):
     # no options but the output folder and --json: the defaults are the main job
-    r = subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "demo", "--out-dir", str(tmp_path), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr
-    summary = json.loads(r.stdout)
+    code, stdout, stderr = cli_main("demo", "--out-dir", str(tmp_path), "--json")
+    assert code == 0, stderr
+    summary = json.loads(stdout)
     assert (summary["controller"], summary["path"], summary["terrain"]) == (
         "proposed",
         1,

@@ -1,11 +1,10 @@
 """configs/quick.toml end to end (issue 6): every controller, both terrains, through the
-process runner, on a shortened path given with --path-file."""
+process runner, on a shortened path given with --path-file (the command's ``main`` in
+the test process, ``cli_main``; its episodes run in the process pool's workers)."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,20 +12,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_quick_protocol_writes_table1_plots_and_episodes(tmp_path):
+def test_quick_protocol_writes_table1_plots_and_episodes(tmp_path, cli_main):
     short = tmp_path / "short.csv"
     s = np.linspace(0.0, 2.0, 21)
     rows = ["x,y"] + [f"{x:.6f},{0.1 * x * x:.6f}" for x in s]
     short.write_text("\n".join(rows) + "\n")
     out = tmp_path / "quick"
-    r = subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "evaluate",
-         "--config", str(ROOT / "configs" / "quick.toml"), "--path-file", str(short),
-         "--out", str(out), "--json"],
-        capture_output=True, text=True, timeout=300,
+    code, stdout, stderr = cli_main(
+        "evaluate", "--config", str(ROOT / "configs" / "quick.toml"),
+        "--path-file", str(short), "--out", str(out), "--json",
     )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    cells = json.loads(r.stdout)["cells"]
+    assert code == 0, stderr
+    cells = json.loads(stdout)["cells"]
     assert {(c["controller"], c["terrain"]) for c in cells} == {
         (c, t) for c in ("baseline", "kent2021", "proposed") for t in ("flat", "nonflat")
     }

@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -87,23 +85,8 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path, cli_main):
         '[[evaluate.conditions]]\nname = "weak"\ntorque_scale = 0.5\n'
     )
     out = tmp_path / "res"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gaitgraph.cli",
-            "evaluate",
-            "--config",
-            str(cfg),
-            "--out",
-            str(out),
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert r.returncode == 0, r.stderr
+    code, _, err = cli_main("evaluate", "--config", str(cfg), "--out", str(out), "--json")
+    assert code == 0, err
     recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert [rec["condition"] for rec in recs] == ["none", "weak"]
     table2 = (out / "table2.md").read_text()
@@ -118,29 +101,15 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path, cli_main):
     assert (out / "paths_flat.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_an_unknown_condition_key_exits_2_naming_it(tmp_path):
+def test_an_unknown_condition_key_exits_2_naming_it(tmp_path, cli_main):
     cfg = tmp_path / "bad.toml"
     cfg.write_text(
         '[evaluate]\ncontrollers = ["baseline"]\n'
         '[[evaluate.conditions]]\nname = "x"\ntorque = 0.5\n'
     )
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gaitgraph.cli",
-            "evaluate",
-            "--config",
-            str(cfg),
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2
-    assert "torque" in r.stderr and "Traceback" not in r.stderr
+    code, _, err = cli_main("evaluate", "--config", str(cfg), "--out", str(tmp_path / "o"))
+    assert code == 2
+    assert "torque" in err and "Traceback" not in err
 
 
 def test_report_of_committed_records_has_the_rules_and_obstacles(tmp_path):

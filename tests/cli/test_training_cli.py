@@ -11,25 +11,19 @@ import pytest
 EXIT_GUARD_S = 30.0
 
 
-def _gaitgraph(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", *args], capture_output=True, text=True, timeout=120
-    )
-
-
-def test_plot_field_writes_png(tmp_path):
+def test_plot_field_writes_png(tmp_path, cli_main):
     out = tmp_path / "f.png"
-    r = _gaitgraph("plot", "field", "--curvature", "0.4", "--out", str(out))
-    assert r.returncode == 0, r.stderr
+    code, _, err = cli_main("plot", "field", "--curvature", "0.4", "--out", str(out))
+    assert code == 0, err
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_plot_field_rejects_negative_curvature_in_one_line(tmp_path):
-    r = _gaitgraph("plot", "field", "--curvature", "-1", "--out", str(tmp_path / "f.png"))
-    assert r.returncode == 2
-    assert "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert "--curvature" in r.stderr
+def test_plot_field_rejects_negative_curvature_in_one_line(tmp_path, cli_main):
+    code, _, err = cli_main("plot", "field", "--curvature", "-1", "--out", str(tmp_path / "f.png"))
+    assert code == 2
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert "--curvature" in err
 
 
 # --- train ga / train fit from the command line (issue 10 §1, §3) ---------------------
@@ -110,18 +104,18 @@ def test_ga_refuses_to_overwrite_a_checkpoint_or_resume_with_other_settings(cli_
     assert len(err.strip().splitlines()) == 1
 
 
-def test_train_fit_from_the_command_line_writes_a_loadable_model(ga_reference, tmp_path):
+def test_train_fit_from_the_command_line_writes_a_loadable_model(cli_main, ga_reference, tmp_path):
     import json
 
     from pgm.spec import load_graph
 
     mapping = ga_reference
-    r = _gaitgraph(
+    code, stdout, err = cli_main(
         "train", "fit", "--graph", "fig5", "--mapping", str(mapping), "--out-dir",
         str(tmp_path / "models"), "--epochs", "3", "--weight-decay", "0.01", "--json",
     )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    (fit,) = json.loads(r.stdout)["fits"]
+    assert code == 0, err
+    (fit,) = json.loads(stdout)["fits"]
     assert fit["rows"] == 14  # 2 combinations x 7 rows
     graph = load_graph(fit["spec"])
     assert {"d", "k2", "a1", "b", "h"} <= {v.name for v in graph.variables}

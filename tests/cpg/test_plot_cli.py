@@ -1,8 +1,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -27,27 +25,14 @@ def test_plot_cpg_writes_a_png_and_shows_the_legacy_defect(tmp_path, capsys):
     assert ratio >= 10.0
 
 
-def test_bad_gait_exits_2_with_one_line():
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gaitgraph.cli",
-            "plot",
-            "cpg",
-            "--gait",
-            "gallop",
-            "--out",
-            "x.png",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2
-    assert "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert "--gait" in r.stderr
+def test_bad_gait_exits_2_with_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["plot", "cpg", "--gait", "gallop", "--out", "x.png"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert "--gait" in err
 
 
 def test_bad_output_folder_exits_2(tmp_path, capsys):

@@ -506,7 +506,7 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(serial_env_r
 
 
 @pytest.mark.slow
-def test_sigint_keeps_every_finished_update_and_resume_finishes(tmp_path):
+def test_sigint_keeps_every_finished_update_and_resume_finishes(tmp_path, cli_main):
     import signal
     import subprocess
     import sys
@@ -534,9 +534,9 @@ def test_sigint_keeps_every_finished_update_and_resume_finishes(tmp_path):
     assert "resume with:" in err and "--resume" in err
     done = len((out / "log.csv").read_text().splitlines()) - 1
     assert done >= 1 and len(json.loads(_meta(out)["log"])) == done
-    r = subprocess.run([*args, "--resume", "--updates", str(done + 1)], capture_output=True,
-                       text=True, timeout=240)  # fmt: skip
-    assert r.returncode == 0, r.stderr
+    # the resume in this process (the console script's main, tests/conftest.py)
+    code, _, err = cli_main(*args[3:], "--resume", "--updates", str(done + 1))
+    assert code == 0, err
     assert len((out / "log.csv").read_text().splitlines()) - 1 == done + 1
 
 
