@@ -40,6 +40,15 @@ settings.register_profile(
     max_examples=2000,
 )
 
+#: One thread per OpenMP / BLAS pool in every test process and the processes it starts
+#: (xdist workers, CLI subprocesses, pools): with ``make test``'s two workers on two cores,
+#: a second thread per pool only competes with the other worker (and spins while it
+#: waits); the networks and arrays under test are small (``training/rl.py`` measured the
+#: same for its workers). Results do not depend on it: every comparison in the suite is
+#: between runs made in this environment or against independent references.
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
 _profile = os.environ.get(PROFILE_VARIABLE, "ci")
 if _profile not in ("ci", "fuzz"):
     raise ValueError(f"{PROFILE_VARIABLE} must be 'ci' or 'fuzz', got {_profile!r}")
