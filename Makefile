@@ -21,8 +21,9 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/gaitgraph demo
 
+# whole modules per worker, longest first (tests/conftest.py LONGEST_FIRST, docs/testing.md)
 test: $(STAMP)
-	$(BIN)/python -m pytest -n $(JOBS) -q
+	$(BIN)/python -m pytest -n $(JOBS) --dist loadscope --no-loadscope-reorder -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -121,3 +121,23 @@ def cli_main():
     test per entry point keeps the installed script (``test_console_script_end_to_end``)
     and the interrupt tests keep real child processes."""
     return _run_main
+
+
+#: The modules that take longest (measured, docs/testing.md "Speed of the suite"), run
+#: first. ``make test`` schedules whole modules (``--dist loadscope``: a module's fixtures
+#: are made once, on one worker) in the collected order (``--no-loadscope-reorder``): a
+#: long module collected last would keep one worker busy while the other idles.
+LONGEST_FIRST = (
+    "tests/training/test_rl.py",
+    "tests/cli/test_evaluate_resume.py",
+    "tests/cli/test_ray_cluster.py",
+    "tests/sim/episodes/test_runner.py",
+    "tests/cli/test_demo_cli.py",
+    "tests/test_tutorial.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {module: i for i, module in enumerate(LONGEST_FIRST)}
+    # stable: within a module, and among the modules not listed, the collected order
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))
