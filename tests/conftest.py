@@ -48,6 +48,10 @@ settings.register_profile(
 #: between runs made in this environment or against independent references.
 for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
+#: Ray's workers at the niceness of the process that starts them (Ray adds 15 by default:
+#: a test's Ray workers then wait behind the other xdist worker, and on a machine whose
+#: other jobs have priority they got ~1 % of a core; the Ray tests took 2.5-12 min).
+os.environ.setdefault("RAY_worker_niceness", "0")
 
 _profile = os.environ.get(PROFILE_VARIABLE, "ci")
 if _profile not in ("ci", "fuzz"):

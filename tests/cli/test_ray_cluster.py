@@ -116,7 +116,8 @@ def two_node_cluster():
     token = Path(temp_dir) / "token"
     token.write_text(secrets.token_hex(32))
     env = {k: v for k, v in os.environ.items() if not k.startswith(("RAY_", "GAITGRAPH_"))}
-    env.update(RAY_AUTH_MODE="token", RAY_AUTH_TOKEN_PATH=str(token))
+    # workers at the niceness of `ray start` (Ray adds 15: tests/conftest.py)
+    env.update(RAY_AUTH_MODE="token", RAY_AUTH_TOKEN_PATH=str(token), RAY_worker_niceness="0")
     port, client, dash, agent_head, agent_node = _free_ports(5)
     common = [str(BIN / "ray"), "start", f"--node-ip-address={NODE_IP}", "--num-cpus=1",
               f"--temp-dir={temp_dir}", "--disable-usage-stats",
