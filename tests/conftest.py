@@ -1,4 +1,6 @@
-"""Suite-wide Hypothesis profiles (docs/testing.md).
+"""Suite-wide settings (docs/testing.md): Hypothesis profiles; one thread per OpenMP/BLAS
+pool and Ray's workers at their starter's niceness in every test process; the longest
+modules first; the ``cli_main`` and doc-block fixtures.
 
 ``ci`` (the default, used by ``make test``) is deterministic: examples are derived from
 each test's own code (``derandomize``), nothing is read from or written to an example
@@ -127,7 +129,7 @@ def cli_main():
     return _run_main
 
 
-#: The modules that take longest (measured, docs/testing.md "Speed of the suite"), run
+#: The modules that took longest (docs/testing.md "Speed of the suite, second pass"), run
 #: first. ``make test`` schedules whole modules (``--dist loadscope``: a module's fixtures
 #: are made once, on one worker) in the collected order (``--no-loadscope-reorder``): a
 #: long module collected last would keep one worker busy while the other idles.
