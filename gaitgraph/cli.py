@@ -80,7 +80,10 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI and turn user mistakes into one line and exit code 2."""
     debug = os.environ.get("GAITGRAPH_DEBUG", "") not in ("", "0")
     try:
-        rc = cli.main(args=argv, prog_name="gaitgraph", standalone_mode=False)
+        args = list(sys.argv[1:] if argv is None else argv)
+        # obj["argv"]: the command line as given, which results folders record
+        rc = cli.main(args=args, prog_name="gaitgraph", standalone_mode=False,
+                      obj={"argv": args})  # fmt: skip
     except click.exceptions.Abort as exc:  # click's form of a KeyboardInterrupt
         click.echo("gaitgraph: interrupted", err=True)
         sys.exit(exit_code(exc.__cause__))

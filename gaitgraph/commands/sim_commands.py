@@ -171,7 +171,9 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     if path_file is not None and paths_text is not None:
         raise UserError("use either --paths or --path-file, not both")
     out = FilePath(out_dir or os.path.join("results", "evaluate"))
-    evaluation = EvaluationRun.open(settings, out, resume, sys.argv[1:])
+    root = click.get_current_context().find_root()
+    argv = (root.obj or {}).get("argv", sys.argv[1:])  # main(argv)'s, in-process too
+    evaluation = EvaluationRun.open(settings, out, resume, argv)
     bar, update = _progress(len(evaluation.todo), "episodes")
     with evaluation, signals_as_interrupts() as signals:
         try:

@@ -87,6 +87,9 @@ def test_evaluate_with_fault_conditions_writes_table2(tmp_path, cli_main):
     out = tmp_path / "res"
     code, _, err = cli_main("evaluate", "--config", str(cfg), "--out", str(out), "--json")
     assert code == 0, err
+    # the folder records the command as main() was given it, not the test runner's argv
+    manifest = json.loads((out / "settings.json").read_text())
+    assert manifest["command"] == ["evaluate", "--config", str(cfg), "--out", str(out), "--json"]
     recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     assert [rec["condition"] for rec in recs] == ["none", "weak"]
     table2 = (out / "table2.md").read_text()
