@@ -23,16 +23,12 @@ perception = "ground_truth"
 """
 
 
-def test_a_failure_is_chosen_by_seed_rerun_and_reproduced(tmp_path):
+def test_a_failure_is_chosen_by_seed_rerun_and_reproduced(tmp_path, cli_main):
     config = tmp_path / "tiny.toml"
     config.write_text(TINY)
     results = tmp_path / "res"
-    r = subprocess.run(
-        [sys.executable, "-m", "gaitgraph.cli", "evaluate", "--config", str(config),
-         "--out", str(results)],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
+    code, _, err = cli_main("evaluate", "--config", str(config), "--out", str(results))
+    assert code == 0, err
     records = [json.loads(line) for line in (results / "episodes.jsonl").read_text().splitlines()]
     assert not any(r["success"] for r in records)  # 5 s is too short for path 1
     out = tmp_path / "videos"
