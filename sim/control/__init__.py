@@ -36,6 +36,7 @@ from sim.control.inference_controllers import (
     InferenceController,
     make_kent2021,
     make_proposed,
+    trained_context_range,
 )
 from sim.control.pursuit import (
     PurePursuit,
@@ -65,4 +66,5 @@ __all__ = [
     "make_kent2021",
     "make_proposed",
     "pure_pursuit_curvature",
+    "trained_context_range",
 ]
