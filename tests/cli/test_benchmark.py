@@ -42,11 +42,14 @@ def test_the_shipped_benchmark_has_the_fixed_levels_and_both_families():
     assert [c.label for c in cells][:3] == ["flat", "ramp_along_path@0.05", "ramp_along_path@0.10"]
     assert len(cells) == 1 + 2 * 5
     assert data["evaluate"]["perception"] == "depth_camera"
-    controllers = ["baseline", "kent2021", "proposed", "proposed_range", "kent2021_range"]
+    controllers = ["baseline", "kent2021", "proposed", "proposed_range", "kent2021_range",
+                   "proposed_range_rl"]  # fmt: skip
     assert data["evaluate"]["controllers"] == controllers
-    # the variants are the inference controllers with the benchmark-range graphs, shipped
+    # the variants are the inference controllers with the benchmark-range graphs (the
+    # GA-fitted ones and the RL fine-tune), shipped
     for name, base, graph in (("proposed_range", "proposed", "fig5_range"),
-                              ("kent2021_range", "kent2021", "kent2021_range")):  # fmt: skip
+                              ("kent2021_range", "kent2021", "kent2021_range"),
+                              ("proposed_range_rl", "proposed", "fig5_range_rl")):  # fmt: skip
         variant = data["evaluate"]["variants"][name]
         assert variant == {"controller": base, "graph": f"training/data/models/{graph}.json"}
         assert (ROOT / variant["graph"]).is_file()

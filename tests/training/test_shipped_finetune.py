@@ -1,5 +1,5 @@
-"""The shipped RL fine-tune of fig5: its provenance matches the files, and it runs as
-``evaluate --graph proposed=training/data/models/fig5_rl_finetune.json`` runs it."""
+"""The shipped RL fine-tunes of fig5 and fig5_range: their provenance matches the files,
+and they run as ``evaluate --graph proposed=training/data/models/NAME.json`` runs them."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from pgm import load_graph
-from training.models import models_dir, pretrained_path
+from training.models import models_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = models_dir() / "fig5_rl_finetune.json"
@@ -28,22 +28,32 @@ def provenance() -> dict:
     return json.loads(PROVENANCE.read_text())
 
 
-def test_provenance_names_the_shipped_files_and_their_digest(provenance):
-    assert provenance["spec"] == "training/data/models/fig5_rl_finetune.json"
+#: the shipped fine-tunes: (name, the GA-fitted model it started from, its updates)
+FINE_TUNES = [("fig5_rl_finetune", "fig5", 91), ("fig5_range_rl", "fig5_range", 150)]
+
+
+@pytest.mark.parametrize(("name", "start", "updates"), FINE_TUNES, ids=[t[0] for t in FINE_TUNES])
+def test_provenance_names_the_shipped_files_and_their_digest(name, start, updates):
+    provenance = json.loads((models_dir() / f"{name}.provenance.json").read_text())
+    spec = models_dir() / f"{name}.json"
+    assert provenance["spec"] == f"training/data/models/{name}.json"
     weights = ROOT / provenance["weights"]
-    assert weights == SPEC.with_suffix(".safetensors")
-    assert json.loads(SPEC.read_text())["weights"] == weights.name
+    assert weights == spec.with_suffix(".safetensors")
+    assert json.loads(spec.read_text())["weights"] == weights.name
     assert _sha256(weights) == provenance["weights_sha256"]
     # the fine-tune started from the GA-fitted model that still ships
+    assert provenance["init_weights"] == f"training/data/models/{start}.safetensors"
     assert _sha256(ROOT / provenance["init_weights"]) == provenance["init_weights_sha256"]
     assert _sha256(ROOT / provenance["config"]) == provenance["config_sha256"]
 
 
-def test_provenance_totals_are_the_run_log(provenance):
+@pytest.mark.parametrize(("name", "start", "updates"), FINE_TUNES, ids=[t[0] for t in FINE_TUNES])
+def test_provenance_totals_are_the_run_log(name, start, updates):
+    provenance = json.loads((models_dir() / f"{name}.provenance.json").read_text())
     with open(ROOT / provenance["log"], newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == provenance["updates"] == 91
-    assert [int(r["update"]) for r in rows] == list(range(1, 92))
+    assert len(rows) == provenance["updates"] == updates
+    assert [int(r["update"]) for r in rows] == list(range(1, updates + 1))
     assert sum(int(r["episodes"]) for r in rows) == provenance["episodes"]
     assert sum(int(r["decisions"]) for r in rows) == provenance["decisions"]
     wall = sum(float(r["wall_s"]) for r in rows)
@@ -72,16 +82,33 @@ def _parameters(graph) -> dict[str, torch.Tensor]:
     }
 
 
-def test_the_fine_tune_runs_in_the_proposed_controller():
+def test_the_benchmark_range_fine_tune_is_the_evaluated_variant_and_clips_at_its_range():
+    # configs/benchmark.toml's proposed_range_rl runs the shipped file itself: the
+    # recorded digest is gaitgraph.protocol's (the spec's bytes, then the weights' sha256)
+    spec = models_dir() / "fig5_range_rl.json"
+    settings = json.loads((ROOT / "docs/results/benchmark/settings.json").read_text())
+    digest = hashlib.sha256(spec.read_bytes())
+    digest.update(_sha256(spec.with_suffix(".safetensors")).encode())
+    assert settings["settings"]["controller.proposed_range_rl.graph_sha256"] == digest.hexdigest()
+    # fine-tuned from fig5_range, so it reads E up to the benchmark's 0.25 m, as that does
+    from sim.control import trained_context_range
+
+    assert trained_context_range(spec) == trained_context_range(models_dir() / "fig5_range.json")
+    assert trained_context_range(spec)["E"] == (0.0, 0.25)
+
+
+@pytest.mark.parametrize(("name", "start", "updates"), FINE_TUNES, ids=[t[0] for t in FINE_TUNES])
+def test_the_fine_tune_runs_in_the_proposed_controller(name, start, updates):
     from sim.control.controllers import make_controller
     from sim.episodes.rollout import EpisodeConfig, run_episode
     from sim.world.paths import builtin_path
 
-    tuned = _parameters(load_graph(SPEC))
-    ga = _parameters(load_graph(pretrained_path("fig5")))
+    spec = models_dir() / f"{name}.json"
+    tuned = _parameters(load_graph(spec))
+    ga = _parameters(load_graph(models_dir() / f"{start}.json"))
     assert sorted(tuned) == sorted(ga)
     assert any(not torch.equal(tuned[k], ga[k]) for k in tuned)  # PPO moved the networks
-    options = {"graph_file": str(SPEC)}  # what evaluate --graph proposed=FILE passes
+    options = {"graph_file": str(spec)}  # what evaluate --graph proposed=FILE passes
     used = _parameters(make_controller("proposed", options).graph)
     assert all(torch.equal(used[k], tuned[k]) for k in tuned)
     result = run_episode(
