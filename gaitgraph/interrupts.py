@@ -112,6 +112,18 @@ class signals_as_interrupts:  # noqa: N801 (used like a function: ``with signals
             return
         self._raise()
 
+    def received(self, exc: KeyboardInterrupt) -> Interrupted:
+        """``exc`` as the :class:`Interrupted` of the signal this block received.
+
+        A library that waits in compiled code can catch the handler's :class:`Interrupted`
+        and raise a plain ``KeyboardInterrupt`` instead (Ray's ``ray.wait`` and
+        ``ray.get`` do), which loses the signal: a SIGTERM would exit as 130, not 143, and
+        ``except Interrupted`` would miss it. Commands therefore catch ``KeyboardInterrupt``
+        and ask this."""
+        if isinstance(exc, Interrupted):
+            return exc
+        return Interrupted(self._pending if self._pending is not None else signal.SIGINT)
+
     def acknowledge(self) -> None:
         """The command has caught the interrupt: stop raising it, ignore further signals."""
         self._acknowledged = True

@@ -5,7 +5,6 @@ from __future__ import annotations
 import click
 
 from gaitgraph.interrupts import (
-    Interrupted,
     exit_code,
     exit_now,
     resume_command,
@@ -77,8 +76,9 @@ def train_rl(graph, init, config_file, out_dir, resume, updates, executor, worke
         try:
             summary = run(config, out_dir, resume=resume, progress=progress_and_count,
                           on_start=on_start, deferred=signals.deferred)  # fmt: skip
-        except Interrupted as exc:
+        except KeyboardInterrupt as caught:  # Interrupted, or what Ray made of it (received)
             signals.acknowledge()  # first: nothing may cut the clean-up short (as evaluate, ga)
+            exc = signals.received(caught)
             for bar in bars:
                 bar.close()
             finished = f"updates 1..{done[-1]} done" if done else "no update done this run"

@@ -17,7 +17,6 @@ import click
 from gaitgraph.episode_store import EPISODES_FILE
 from gaitgraph.errors import UserError
 from gaitgraph.interrupts import (
-    Interrupted,
     exit_code,
     exit_now,
     resume_command,
@@ -178,8 +177,9 @@ def evaluate(config_file, controllers, paths_text, path_file, terrains, repeats,
     with evaluation, signals_as_interrupts() as signals:
         try:
             evaluation.run(update, signals.deferred)
-        except Interrupted as exc:
+        except KeyboardInterrupt as caught:  # Interrupted, or what Ray made of it (received)
             signals.acknowledge()  # first: nothing may cut the clean-up short
+            exc = signals.received(caught)
             bar.close()  # (the workers are stopped already: EvaluationRun.run)
             extra = ["--out", str(evaluation.out)] if out_dir is None else []
             click.echo(

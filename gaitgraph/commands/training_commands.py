@@ -9,7 +9,6 @@ import click
 
 from gaitgraph.errors import UserError
 from gaitgraph.interrupts import (
-    Interrupted,
     exit_code,
     exit_now,
     rerun_command,
@@ -300,8 +299,9 @@ def train_ga(
                 config, settings, out, checkpoint, resume, executor, workers, ray_address,
                 curves, on_generation,
             )  # fmt: skip
-        except Interrupted as exc:
+        except KeyboardInterrupt as caught:  # Interrupted, or what Ray made of it (received)
             signals.acknowledge()  # first: nothing may cut the clean-up short
+            exc = signals.received(caught)
             bar.close()  # (the workers are stopped already: train_mapping)
             click.echo(ga_interrupted_message(finished, checkpoint), err=True)
             exit_now(exit_code(exc))  # the checkpoint is already on disk

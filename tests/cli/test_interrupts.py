@@ -35,6 +35,33 @@ def test_a_signal_raises_interrupted_with_the_shell_exit_code(signum, code):
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # restored
 
 
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupt_re_raised_as_a_plain_keyboard_interrupt_keeps_its_signal(signum, code):
+    # what Ray's ray.wait / ray.get do with the handler's Interrupted (seen on a real
+    # two-node cluster: `train rl --executor ray` missed `except Interrupted`)
+    def wait_like_ray() -> None:
+        try:
+            _wait_for_interrupt()
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt from None
+
+    with signals_as_interrupts() as signals:
+        _signal_soon(signum)
+        try:
+            wait_like_ray()
+        except KeyboardInterrupt as caught:
+            signals.acknowledge()
+            plain = caught
+        else:
+            pytest.fail("the signal did not interrupt")
+    assert type(plain) is KeyboardInterrupt  # the signal is not in the exception itself
+    received = signals.received(plain)
+    assert isinstance(received, Interrupted) and received.signum == signum
+    assert exit_code(received) == code
+    interrupted = Interrupted(signal.SIGTERM)
+    assert signals.received(interrupted) is interrupted  # an Interrupted stays itself
+
+
 def test_after_acknowledge_further_signals_are_ignored_during_clean_up():
     with signals_as_interrupts() as signals:
         _signal_soon(signal.SIGINT)

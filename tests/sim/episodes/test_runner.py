@@ -1,9 +1,14 @@
 from __future__ import annotations
 
+import os
+import signal
+import threading
+
 import numpy as np
 import pytest
 
 from cpg import GaitParams
+from gaitgraph.interrupts import exit_code, signals_as_interrupts
 from sim.episodes.rollout import EpisodeConfig, RolloutConfig
 from sim.episodes.runner import RunFailure, Runner, run_many, simulate
 from sim.world.paths import builtin_path
@@ -80,7 +85,21 @@ def test_a_pool_sized_by_a_small_call_recycles_by_its_own_workers(serial_results
 @pytest.mark.slow
 def test_ray_executor_on_a_local_cluster_gives_identical_results(serial_results):
     pytest.importorskip("ray")
-    _assert_same(run_many(_configs(), executor="ray", workers=2), serial_results)
+    with Runner("ray", workers=2) as runner:
+        _assert_same(runner.map(_configs()), serial_results)
+        # a SIGTERM while the driver waits on the cluster: Ray re-raises the handler's
+        # Interrupted as a plain KeyboardInterrupt, and the commands still exit with 143
+        long = RolloutConfig(params=GaitParams.for_gait("tripod"), duration_s=120.0, seed=4)
+        with signals_as_interrupts() as signals:
+            threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM)).start()
+            try:
+                runner.map([long])
+            except KeyboardInterrupt as caught:
+                signals.acknowledge()
+                interrupt = caught
+            else:
+                pytest.fail("the 120 s rollout was not interrupted")
+        assert exit_code(signals.received(interrupt)) == 143
 
 
 @pytest.mark.parametrize(
