@@ -3,14 +3,21 @@
 Sum-product (log Z, marginals) and max-product (MAP) over a factor graph are the
 contraction of a tensor network to a scalar: one tensor per table, one index per
 variable (a variable in many tables is a hyper-index). The cost is set by the order of
-the pairwise contractions. :func:`plan_contraction` compares three searches: opt_einsum's
-greedy algorithm (its ``ssa_greedy_optimize``, given integer indices so that its set
-iteration, and so its path, is the same in every process), the same greedy randomised
-by a seeded Boltzmann choice among the cheapest candidate pairs (as many runs as their
-estimated cost stays below the best tree's estimated contraction time), and the tree of
-the min-fill elimination order (each eliminated variable's tables contracted smallest
-first). The tree with the least estimated time (``work``: multiply-adds plus a cost per
-entry written) wins, subject to the memory its intermediates need.
+the pairwise contractions. :func:`plan_contraction` runs up to three searches, cheapest
+first: the tree of the min-fill elimination order (each eliminated variable's tables
+contracted smallest first), opt_einsum's greedy algorithm (its ``ssa_greedy_optimize``,
+given integer indices so that its set iteration, and so its path, is the same in every
+process), and the same greedy randomised by a seeded Boltzmann choice among the cheapest
+candidate pairs. The tree with the least estimated time (``work``: multiply-adds plus a
+cost per entry written) wins, subject to the memory its intermediates need.
+
+**Planning budget.** A search runs only while its estimated time stays below the best
+tree's estimated contraction time so far, every estimate from the structure alone (so
+the tree is the same on every machine for a given seed): greedy is priced by Σ_v deg(v)²
+(the candidate pairs it will weigh), each randomised run by the candidate pairs the plain
+greedy actually weighed. A network whose min-fill tree contracts in a millisecond is
+planned by min-fill alone (opt_einsum is not even imported); a hard one gets every
+search it can use.
 
 The tree is plain data (no arrays): ``leaves`` (each table's axes), ``steps`` (pairs of
 node ids in SSA form: node ``len(leaves) + s`` is the result of step ``s``) with each
@@ -25,7 +32,7 @@ import heapq
 import math
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,12 +44,17 @@ __all__ = ["ContractionPlan", "Step", "plan_contraction", "plan_from_ssa"]
 # enough for it to finish in well under a second (opt_einsum's cost is ~ tensors² each)
 _RANDOM_GREEDY_TRIES = 32
 _ENTRY_COST = 500
-# seconds per unit of ``work``, and per unit of Σ_v deg(v)² (deg: the tables holding v,
-# which sets how many candidate pairs a greedy run weighs) of one randomised greedy run,
-# both measured on the development machine: the randomised runs stop when they would
-# cost more than the contraction time they could save
+# the planning budget's prices (module doc), measured side by side on the development
+# machine (2 cores, under load; their ratios are what matter): seconds per unit of
+# ``work`` and per contraction step (the Python around each product, which dominates
+# small networks) of the forward pass; per unit of Σ_v deg(v)² (deg: the tables holding
+# v, which sets the candidate pairs greedy weighs) of one plain greedy search; per
+# candidate pair that greedy weighed, of one randomised greedy run (its Python chooser
+# costs about twice opt_einsum's own)
 _SECONDS_PER_WORK = 4e-11
-_SECONDS_PER_TRIAL_PAIR = 3e-5
+_SECONDS_PER_STEP = 1.5e-5
+_SECONDS_PER_TRIAL_PAIR = 1e-5
+_SECONDS_PER_CANDIDATE = 1.5e-5
 
 
 @dataclass(frozen=True)
@@ -74,6 +86,8 @@ class ContractionPlan:
     | largest      | entries of the largest tensor built (or leaf, if larger)        |
     | total_entries| Σ entries of every intermediate (what the marginals pass keeps) |
     | width        | log2 of ``largest`` (the tree's contraction width)             |
+    | searches     | the searches made to find it: ``("min-fill",)``, ``("min-fill", |
+    |              | "greedy")``, or with ``"random-greedy×k"`` for k randomised runs |
     """
 
     sizes: tuple[int, ...]
@@ -83,6 +97,7 @@ class ContractionPlan:
     work: int
     largest: int
     total_entries: int
+    searches: tuple[str, ...] = ()
 
     @property
     def width(self) -> float:
@@ -160,21 +175,32 @@ def _min_fill_pairs(sizes: Sequence[int], leaves: Sequence[Sequence[int]]) -> li
     (the two smallest first)."""
     nodes_vars = sorted({a for leaf in leaves for a in leaf})
     order = min_fill_order(len(sizes), leaves, nodes_vars)
-    live: list[tuple[int, frozenset[int]]] = [(i, frozenset(leaf)) for i, leaf in enumerate(leaves)]
+    # which live tensors hold each variable: a bucket is found without scanning them all
+    axes_of: dict[int, frozenset[int]] = {i: frozenset(leaf) for i, leaf in enumerate(leaves)}
+    holders: dict[int, set[int]] = {}
+    for i, axes in axes_of.items():
+        for a in axes:
+            holders.setdefault(a, set()).add(i)
     next_id = len(leaves)
     pairs: list[tuple[int, int]] = []
     for v in order:
-        bucket = [item for item in live if v in item[1]]
-        if len(bucket) < 2:
+        ids = sorted(holders.get(v, ()))
+        if len(ids) < 2:
             continue
-        live = [item for item in live if v not in item[1]]
+        bucket = [(_entries(sizes, axes_of[i]), i) for i in ids]
+        heapq.heapify(bucket)
+        for i in ids:
+            for a in axes_of[i]:
+                holders[a].discard(i)
         while len(bucket) > 1:
-            bucket.sort(key=lambda item: (_entries(sizes, item[1]), item[0]))
-            (i, a), (j, b) = bucket[0], bucket[1]
+            (_, i), (_, j) = heapq.heappop(bucket), heapq.heappop(bucket)
             pairs.append((i, j))
-            bucket = [(next_id, a | b), *bucket[2:]]
+            axes_of[next_id] = axes_of.pop(i) | axes_of.pop(j)
+            heapq.heappush(bucket, (_entries(sizes, axes_of[next_id]), next_id))
             next_id += 1
-        live.append(bucket[0])
+        last = bucket[0][1]
+        for a in axes_of[last]:
+            holders[a].add(last)
     return pairs
 
 
@@ -208,8 +234,21 @@ class _SeededChooser:
         return chosen
 
 
+class _CountedCost:
+    """opt_einsum's "memory-removed" candidate cost (size of the result minus the sizes
+    of the inputs), counting its calls: a greedy run's time is about proportional to the
+    candidates it weighs, so the count prices the randomised runs that follow it."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def __call__(self, size12, size1, size2, k12, k1, k2):
+        self.calls += 1
+        return size12 - size1 - size2
+
+
 def _greedy_pairs(
-    sizes: Sequence[int], leaves: Sequence[Sequence[int]], chooser=None
+    sizes: Sequence[int], leaves: Sequence[Sequence[int]], chooser=None, cost=None
 ) -> list[tuple[int, int]]:
     """opt_einsum's greedy contraction (its SSA form), over integer indices: integer
     hashing keeps its set iteration, and so the path, the same in every process."""
@@ -218,9 +257,14 @@ def _greedy_pairs(
     inputs = [frozenset(leaf) for leaf in leaves]
     size_dict = {a: int(sizes[a]) for leaf in leaves for a in leaf}
     path = ssa_greedy_optimize(
-        inputs, frozenset(), size_dict, choose_fn=chooser, cost_fn="memory-removed"
+        inputs, frozenset(), size_dict, choose_fn=chooser, cost_fn=cost or "memory-removed"
     )
     return [tuple(p) for p in path if len(p) == 2]
+
+
+def _seconds(plan: ContractionPlan) -> float:
+    """The estimated contraction time of ``plan`` (its forward pass), seconds."""
+    return plan.work * _SECONDS_PER_WORK + len(plan.steps) * _SECONDS_PER_STEP
 
 
 def plan_contraction(
@@ -231,15 +275,20 @@ def plan_contraction(
     trials: int = _RANDOM_GREEDY_TRIES,
     seed: int = 0,
 ) -> ContractionPlan:
-    """The cheapest contraction tree found (module doc): min-fill, opt_einsum's greedy,
-    and up to ``trials`` randomised greedy runs (seeded).
+    """The cheapest contraction tree found (module doc): min-fill, then opt_einsum's
+    greedy, then up to ``trials`` randomised greedy runs (seeded), each search made only
+    while it pays for itself.
 
     A tree whose largest tensor exceeds ``max_entries`` loses to any that fits; among
     those that fit (or, if none does, among all) the least ``work`` wins, then the
-    smaller ``total_entries``. The randomised runs are as many as pay for themselves:
-    their estimated time stays below the best tree's estimated contraction time (both
-    from the structure alone), so an easy network is planned in milliseconds and the
-    choice is deterministic for a given ``seed``.
+    smaller ``total_entries``. The planning budget is the best tree's estimated
+    contraction time: greedy runs when its estimated search time (from the structure:
+    Σ over variables of their tables squared) is below it, and the randomised runs, each
+    priced by the candidate pairs the plain greedy weighed, as long as their summed
+    estimated time stays below it. Every estimate comes from the structure alone, so an
+    easy network is planned in milliseconds, a hard one gets the search it can use, and
+    the choice is deterministic for a given ``seed``. A tree beyond ``max_entries``
+    makes every search run (the budget is then the memory, not the time).
     """
     leaves = [tuple(leaf) for leaf in leaves]
     if len(leaves) <= 1:
@@ -249,23 +298,25 @@ def plan_contraction(
         over = max_entries is not None and p.largest > max_entries
         return (over, p.work, p.total_entries)
 
-    best = min(
-        (
-            plan_from_ssa(sizes, leaves, _min_fill_pairs(sizes, leaves), "min-fill"),
-            plan_from_ssa(sizes, leaves, _greedy_pairs(sizes, leaves), "greedy"),
-        ),
-        key=key,
-    )
-    rng = np.random.default_rng(seed)
+    def affordable(seconds: float) -> bool:
+        over = max_entries is not None and best.largest > max_entries
+        return over or seconds <= _seconds(best)
+
+    best = plan_from_ssa(sizes, leaves, _min_fill_pairs(sizes, leaves), "min-fill")
     degree = Counter(a for leaf in leaves for a in leaf)
-    trial_s = _SECONDS_PER_TRIAL_PAIR * sum(d * d for d in degree.values())
+    if not affordable(_SECONDS_PER_TRIAL_PAIR * sum(d * d for d in degree.values())):
+        return replace(best, searches=("min-fill",))
+    counted = _CountedCost()
+    plan = plan_from_ssa(sizes, leaves, _greedy_pairs(sizes, leaves, cost=counted), "greedy")
+    best = min((best, plan), key=key)
+    trial_s = _SECONDS_PER_CANDIDATE * max(1, counted.calls)
+    rng = np.random.default_rng(seed)
     done = 0
-    while done < trials:
-        if (done + 1) * trial_s > best.work * _SECONDS_PER_WORK:
-            break
+    while done < trials and affordable((done + 1) * trial_s):
         done += 1
         chooser = _SeededChooser(rng, temperature=float(rng.choice([0.01, 0.03, 0.1, 0.3])))
         plan = plan_from_ssa(sizes, leaves, _greedy_pairs(sizes, leaves, chooser), "random-greedy")
         if key(plan) < key(best):
             best = plan
-    return best
+    searched = ("min-fill", "greedy") + ((f"random-greedy×{done}",) if done else ())
+    return replace(best, searches=searched)

@@ -173,6 +173,7 @@ def map_of_tables(
     indices = tables.full_indices(np.array(result.assignment, dtype=np.intp))[0]
     stats = {
         "optimiser": plan.optimiser,
+        "searches": list(plan.searches),
         "width": plan.width,
         "largest_table": plan.largest,
         "bytes_bound": need,
@@ -185,6 +186,7 @@ def map_of_tables(
 def _stats(plan: ContractionPlan, need: int, t0: float, t1: float, result) -> dict[str, Any]:
     return {
         "optimiser": plan.optimiser,
+        "searches": list(plan.searches),
         "width": plan.width,
         "largest_table": plan.largest,
         "steps": len(plan.steps),

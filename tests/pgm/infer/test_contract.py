@@ -140,3 +140,37 @@ def test_plans_are_deterministic_and_choose_the_cheapest():
     # no tree worse than the min-fill one is kept; a 6 x 6 grid contracts at width <= 7
     assert a.width <= 7.0
     assert a.steps[-1].axes == ()
+
+
+def _grid_scopes(side: int) -> list[tuple[int, ...]]:
+    """The pairwise scopes of a side × side grid (variable r * side + c)."""
+    out = []
+    for r in range(side):
+        for c in range(side):
+            v = r * side + c
+            if c + 1 < side:
+                out.append((v, v + 1))
+            if r + 1 < side:
+                out.append((v, v + side))
+    return out
+
+
+def test_the_planning_budget_follows_the_problem():
+    # an easy network: its min-fill tree contracts in about a millisecond, far less than
+    # a greedy search would take, so min-fill is the only search
+    easy = plan_contraction([2] * 36, _grid_scopes(6))
+    assert easy.searches == ("min-fill",)
+    assert easy.optimiser == "min-fill"
+    # a harder one (width 20: 4 values a variable): greedy and randomised runs pay for
+    # themselves, and the tree kept is no worse than the two deterministic searches'
+    sizes, scopes = [4] * 100, _grid_scopes(10)
+    hard = plan_contraction(sizes, scopes, seed=1)
+    plain = plan_contraction(sizes, scopes, trials=0)
+    assert hard.searches[:2] == ("min-fill", "greedy")
+    assert hard.searches[2].startswith("random-greedy×")
+    assert plain.searches == ("min-fill", "greedy")
+    assert hard.work <= plain.work
+    assert hard.steps == plan_contraction(sizes, scopes, seed=1).steps  # deterministic
+    # a tree beyond max_entries makes every search run, looking for one that fits
+    tight = plan_contraction([2] * 36, _grid_scopes(6), max_entries=1, trials=4)
+    assert tight.searches == ("min-fill", "greedy", "random-greedy×4")
