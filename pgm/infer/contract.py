@@ -21,6 +21,15 @@ outside float64. Every tensor is held in one of two forms:
   (``a_i``, ``b_k`` the row and column maxima), which never overflows; it is used where
   the linear form's guarantee does not hold, and its result returns to the linear form
   when its own range allows.
+- *rescaled* (a product, not a form): where the linear guarantee fails but one operand
+  can *anchor* — linear, no zero entry, every entry ≥ e^−650 — the other operand (either
+  form) has each of its rows (over the summed indices) divided by its maximum and the
+  two are multiplied in linear form by BLAS. Each sum is then at least the anchor's
+  entry at the row's maximum, ≥ e^−650, so every term that underflows (< e^−708) is
+  below 2^−60 of its sum: as accurate as the linear form, at the cost of one pass over
+  the rescaled operand and a log of the result (instead of the log form's exp of both
+  operands). Soft-constraint networks (CSP) need it in the backward pass, whose
+  environments span more than 700 nats while the tables they meet do not.
 
 Hard zeros (−inf) are exact in both forms.
 
@@ -47,19 +56,22 @@ __all__ = ["ContractResult", "contract_log_z", "contract_marginals", "pair_layou
 _SAFE_PRODUCT = -700.0  # nats: exp(-700) ≈ 1e-304 > float64's smallest normal (2.2e-308)
 _LINEAR_RANGE = -650.0  # a log tensor whose entries span less than this becomes linear
 _RESCALE = 300.0  # a linear result is rescaled once its bounds leave ±300 nats
+_ANCHOR = -650.0  # nats: the smallest entry of an anchor of a rescaled product
 
 
 @dataclass(frozen=True, eq=False)
 class ContractResult:
     """``log_z`` (nats; ``-inf`` when Z = 0) and, when asked, the log-marginal of every
     variable that some table holds (``log_marginals[v]``, shape ``(sizes[v],)``,
-    normalised), ``None`` for the others. ``linear_steps`` / ``log_steps`` count the
-    pairwise contractions done in each form (forward and backward)."""
+    normalised), ``None`` for the others. ``linear_steps`` / ``rescaled_steps`` /
+    ``log_steps`` count the pairwise contractions done in each form (forward and
+    backward; module doc)."""
 
     log_z: float
     log_marginals: tuple[np.ndarray | None, ...]
     linear_steps: int = 0
     log_steps: int = 0
+    rescaled_steps: int = 0
 
 
 @dataclass(frozen=True)
@@ -87,7 +99,8 @@ def pair_layout(x_axes: Sequence[int], y_axes: Sequence[int], out: set[int]) -> 
 @dataclass(eq=False)
 class _T:
     """A tensor over ``axes``: linear (``values · e^scale``, entries > 0 within
-    [e^lo, e^hi]) or log (``values`` are log-values; ``scale``, ``lo``, ``hi`` unused)."""
+    [e^lo, e^hi]) or log (``values`` are log-values; ``scale``, ``lo``, ``hi`` unused).
+    ``positive``: no entry is zero (a linear tensor's every entry is then ≥ e^lo)."""
 
     values: np.ndarray
     axes: tuple[int, ...]
@@ -95,6 +108,7 @@ class _T:
     scale: float = 0.0
     lo: float = 0.0
     hi: float = 0.0
+    positive: bool = False
 
     def as_log(self) -> np.ndarray:
         if not self.linear:
@@ -111,10 +125,11 @@ def _from_log(values: np.ndarray, axes: tuple[int, ...]) -> _T:
     if not np.isfinite(top):  # all zero
         return _T(values, axes, False)
     finite = np.isfinite(values)
+    positive = bool(finite.all())
     bottom = float(np.min(values, where=finite, initial=top))
     if bottom - top < _LINEAR_RANGE:
-        return _T(values, axes, False)
-    return _T(np.exp(values - top), axes, True, top, bottom - top, 0.0)
+        return _T(values, axes, False, positive=positive)
+    return _T(np.exp(values - top), axes, True, top, bottom - top, 0.0, positive)
 
 
 def _prod(sizes, axes) -> int:
@@ -159,6 +174,43 @@ class _Counter:
     def __init__(self) -> None:
         self.linear = 0
         self.log = 0
+        self.rescaled = 0
+
+
+def _anchors(t: _T, terms: float) -> bool:
+    """Whether ``t`` can anchor a rescaled product (:func:`_rescaled_matmul`): linear,
+    no zero entry, every entry within [e^-650, e^hi] and no sum over it can overflow."""
+    return t.linear and t.positive and t.lo >= _ANCHOR and t.hi + terms <= -_SAFE_PRODUCT
+
+
+def _rescaled_matmul(a3, b3, a_linear: bool, b_linear: bool, rescale_left: bool) -> np.ndarray:
+    """``log Σ_j A[n, i, j] · B[n, j, k]`` (each operand linear values or log-values) by
+    one BLAS product in linear form, one operand rescaled and the other its anchor.
+
+    With ``rescale_left``, every row of A is divided by its maximum (m_i), so that its
+    largest entry is 1 at some j*, and B anchors: linear, no zero, entries ≥ e^lo with
+    lo ≥ −650. Then each sum is ≥ B[j*, k] ≥ e^lo, and every product term that
+    underflows (< e^−708) is below 2^−60 of its sum: the result is as accurate as the
+    inputs, with no log-space sum. (Mirrored: B's columns rescaled, A anchors.) The
+    result is ``log(sum) + log m`` (log-values; −inf where a rescaled row is all zero).
+    """
+    axis = 2 if rescale_left else 1
+    r = a3 if rescale_left else b3
+    linear = a_linear if rescale_left else b_linear
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if linear:
+            m = np.max(r, axis=axis, keepdims=True)
+            m[m <= 0.0] = 1.0  # an all-zero row stays zero
+            e = r / m
+            log_m = np.log(m)
+        else:
+            log_m = np.max(r, axis=axis, keepdims=True)
+            log_m[~np.isfinite(log_m)] = 0.0
+            e = np.exp(r - log_m)
+        c = np.matmul(e, b3) if rescale_left else np.matmul(a3, e)
+        np.log(c, out=c)
+    c += log_m
+    return c
 
 
 def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) -> _T:
@@ -190,9 +242,22 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
             _as3(y.values, y.axes, batch, summed, right, sizes),
         )
         counter.linear += 1
-        return _settle(
+        out = _settle(
             c.reshape(shape), out_axes, x.scale + y.scale, x.lo + y.lo, x.hi + y.hi + terms
         )
+        out.positive = x.positive and y.positive
+        return out
+    for safe in (y, x):  # the anchor; the other operand is rescaled
+        if _anchors(safe, terms):
+            counter.rescaled += 1
+            a3 = _as3(x.values, x.axes, batch, left, summed, sizes)
+            b3 = _as3(y.values, y.axes, batch, summed, right, sizes)
+            c = _rescaled_matmul(a3, b3, x.linear, y.linear, rescale_left=safe is y)
+            c += x.scale if x.linear else 0.0
+            c += y.scale if y.linear else 0.0
+            out = _from_log(c.reshape(shape), out_axes)
+            out.positive = out.positive and x.positive and y.positive
+            return out
     counter.log += 1
     c = _lse_matmul(
         np.ascontiguousarray(_as3(x.as_log(), x.axes, batch, left, summed, sizes)),
@@ -223,7 +288,9 @@ def _sum_private(t: _T, keep: set[int]) -> _T:
     if t.linear:  # a sum of non-negative entries: its positive entries stay ≥ e^lo
         v = np.sum(t.values, axis=drop)
         terms = np.log(max(1, t.values.size // max(1, v.size)))
-        return _settle(v, axes, t.scale, t.lo, t.hi + terms)
+        out = _settle(v, axes, t.scale, t.lo, t.hi + terms)
+        out.positive = out.linear and t.positive
+        return out
     return _from_log(logsumexp(t.values, axis=drop), axes)
 
 
@@ -259,7 +326,9 @@ def contract_log_z(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> Contr
     """log Σ exp(Σ tables) over every index (nats), by the forward pass alone."""
     counter = _Counter()
     value, _ = _forward(plan, tables, False, counter)
-    return ContractResult(value, (None,) * len(plan.sizes), counter.linear, counter.log)
+    return ContractResult(
+        value, (None,) * len(plan.sizes), counter.linear, counter.log, counter.rescaled
+    )
 
 
 def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> ContractResult:
@@ -270,7 +339,7 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
     n_leaves = len(plan.leaves)
     out: list[np.ndarray | None] = [None] * len(sizes)
     if not nodes or not np.isfinite(log_z):
-        return ContractResult(log_z, tuple(out), counter.linear, counter.log)
+        return ContractResult(log_z, tuple(out), counter.linear, counter.log, counter.rescaled)
     # each variable from the smallest leaf holding it
     best: dict[int, tuple[int, int]] = {}
     for i, leaf in enumerate(plan.leaves):
@@ -288,7 +357,7 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
             needed.add(n_leaves + s)
     env: list[_T | None] = [None] * len(nodes)
     root = nodes[-1]
-    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0, 0.0)
+    env[-1] = _T(np.ones(root.values.shape), root.axes, True, 0.0, 0.0, 0.0, True)
     for s in range(len(plan.steps) - 1, -1, -1):
         step = plan.steps[s]
         c_id = n_leaves + s
@@ -326,4 +395,4 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
             drop = tuple(k for k, a in enumerate(axes) if a != v)
             lm = logsumexp(joint, axis=drop) if drop else joint
             out[v] = lm - logsumexp(lm, axis=0)
-    return ContractResult(log_z, tuple(out), counter.linear, counter.log)
+    return ContractResult(log_z, tuple(out), counter.linear, counter.log, counter.rescaled)

@@ -193,6 +193,7 @@ def _stats(plan: ContractionPlan, need: int, t0: float, t1: float, result) -> di
         "bytes_bound": need,
         "linear_steps": result.linear_steps,
         "log_steps": result.log_steps,
+        "rescaled_steps": result.rescaled_steps,
         "plan_ms": (t1 - t0) * 1e3,
         "contract_ms": (time.perf_counter() - t1) * 1e3,
     }

@@ -80,11 +80,12 @@ def _grid(n: int, coupling: float, zeros: bool = False) -> FactorGraph:
 
 @pytest.mark.parametrize(
     ("coupling", "zeros"),
-    [(0.5, False), (400.0, False), (60.0, True)],
-    ids=["soft", "huge", "zeros"],
+    [(0.5, False), (400.0, False), (60.0, True), (60.0, False)],
+    ids=["soft", "huge", "zeros", "wide"],
 )
 def test_both_numeric_forms_agree_with_variable_elimination(coupling, zeros):
-    # huge couplings push tensors beyond float64's range: the log form must take over
+    # huge couplings push tensors beyond float64's range: the log form must take over;
+    # wide ones (tables within 650 nats, products beyond 700) take the rescaled product
     graph = _grid(4, coupling, zeros)
     tables = evaluate(graph, None)
     leaves = [a for a in tables.axes if a]
@@ -99,6 +100,8 @@ def test_both_numeric_forms_agree_with_variable_elimination(coupling, zeros):
         assert result.log_steps > 0  # the guard switched to the log form
     else:
         assert result.linear_steps > 0
+    if coupling == 60.0 and not zeros:
+        assert result.rescaled_steps > 0 and result.log_steps == 0
 
 
 def test_isolated_and_disconnected_variables_count_in_log_z():
