@@ -60,8 +60,20 @@ class FactorGraph:
             raise SpecError(f"name {both[0]!r} is declared both as a variable and as a context")
         index = {n: i for i, n in enumerate(names)}
         bound: list[Factor] = []
+        # a runtime protocol check inspects every attribute (~0.1 ms): once per class here,
+        # which matters for UAI models of 25,000 tables
+        follows: set[type] = set()
+
+        def is_factor(obj: object) -> bool:
+            if type(obj) in follows:
+                return True
+            if isinstance(obj, Factor):
+                follows.add(type(obj))
+                return True
+            return False
+
         for f in factors:
-            if not isinstance(f, Factor):
+            if not is_factor(f):
                 raise SpecError(
                     f"factors must follow the pgm.factors.Factor protocol (name, scope, "
                     f"context, bind, table, log_potentials), got {f!r}"
@@ -78,7 +90,7 @@ class FactorGraph:
                         f"(declared contexts: {list(contexts)})"
                     )
             b = f.bind([variables[index[v]].size for v in f.scope])
-            if not isinstance(b, Factor):
+            if not is_factor(b):
                 raise SpecError(f"factor {f.name!r}: bind() returned {b!r}, not a factor")
             bound.append(b)
         _check_unique("factor", [f.name for f in bound])
