@@ -15,9 +15,8 @@ cost per entry written) wins, subject to the memory its intermediates need.
 tree's estimated contraction time so far, every estimate from the structure alone (so
 the tree is the same on every machine for a given seed): greedy is priced by Σ_v deg(v)²
 (the candidate pairs it will weigh), each randomised run by the candidate pairs the plain
-greedy actually weighed. A network whose min-fill tree contracts in a millisecond is
-planned by min-fill alone (opt_einsum is not even imported); a hard one gets every
-search it can use.
+greedy actually weighed. A network whose min-fill tree contracts faster than a greedy
+search would run is planned by min-fill alone; a hard one gets every search it can use.
 
 The tree is plain data (no arrays): ``leaves`` (each table's axes), ``steps`` (pairs of
 node ids in SSA form: node ``len(leaves) + s`` is the result of step ``s``) with each
