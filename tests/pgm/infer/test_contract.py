@@ -80,11 +80,12 @@ def _grid(n: int, coupling: float, zeros: bool = False) -> FactorGraph:
 
 @pytest.mark.parametrize(
     ("coupling", "zeros"),
-    [(0.5, False), (400.0, False), (60.0, True)],
-    ids=["soft", "huge", "zeros"],
+    [(0.5, False), (400.0, False), (60.0, True), (60.0, False)],
+    ids=["soft", "huge", "zeros", "wide"],
 )
 def test_both_numeric_forms_agree_with_variable_elimination(coupling, zeros):
-    # huge couplings push tensors beyond float64's range: the log form must take over
+    # huge couplings push tensors beyond float64's range: the log form must take over;
+    # wide ones (tables within 650 nats, products beyond 700) take the rescaled product
     graph = _grid(4, coupling, zeros)
     tables = evaluate(graph, None)
     leaves = [a for a in tables.axes if a]
@@ -99,6 +100,8 @@ def test_both_numeric_forms_agree_with_variable_elimination(coupling, zeros):
         assert result.log_steps > 0  # the guard switched to the log form
     else:
         assert result.linear_steps > 0
+    if coupling == 60.0 and not zeros:
+        assert result.rescaled_steps > 0 and result.log_steps == 0
 
 
 def test_isolated_and_disconnected_variables_count_in_log_z():
@@ -140,3 +143,37 @@ def test_plans_are_deterministic_and_choose_the_cheapest():
     # no tree worse than the min-fill one is kept; a 6 x 6 grid contracts at width <= 7
     assert a.width <= 7.0
     assert a.steps[-1].axes == ()
+
+
+def _grid_scopes(side: int) -> list[tuple[int, ...]]:
+    """The pairwise scopes of a side × side grid (variable r * side + c)."""
+    out = []
+    for r in range(side):
+        for c in range(side):
+            v = r * side + c
+            if c + 1 < side:
+                out.append((v, v + 1))
+            if r + 1 < side:
+                out.append((v, v + side))
+    return out
+
+
+def test_the_planning_budget_follows_the_problem():
+    # an easy network: its min-fill tree contracts in about a millisecond, far less than
+    # a greedy search would take, so min-fill is the only search
+    easy = plan_contraction([2] * 36, _grid_scopes(6))
+    assert easy.searches == ("min-fill",)
+    assert easy.optimiser == "min-fill"
+    # a harder one (width 20: 4 values a variable): greedy and randomised runs pay for
+    # themselves, and the tree kept is no worse than the two deterministic searches'
+    sizes, scopes = [4] * 100, _grid_scopes(10)
+    hard = plan_contraction(sizes, scopes, seed=1)
+    plain = plan_contraction(sizes, scopes, trials=0)
+    assert hard.searches[:2] == ("min-fill", "greedy")
+    assert hard.searches[2].startswith("random-greedy×")
+    assert plain.searches == ("min-fill", "greedy")
+    assert hard.work <= plain.work
+    assert hard.steps == plan_contraction(sizes, scopes, seed=1).steps  # deterministic
+    # a tree beyond max_entries makes every search run, looking for one that fits
+    tight = plan_contraction([2] * 36, _grid_scopes(6), max_entries=1, trials=4)
+    assert tight.searches == ("min-fill", "greedy", "random-greedy×4")
