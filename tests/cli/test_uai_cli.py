@@ -88,9 +88,11 @@ def test_a_bad_evidence_file_names_its_line(cli_main, tiny):
 
 
 def test_beyond_the_budget_exact_is_refused_with_the_width(cli_main):
-    model = DATA / "MAP" / "Grids_26.uai.gz"
+    # CSP_12 needs 27 MB (width 19) and gets 100 kB: the same refusal as Grids_26's (width
+    # 46, still refused by make bench's bench_uai.py): 1.7 s instead of 5.2 s (docs/testing.md)
+    model = DATA / "PR" / "CSP_12.uai.gz"
     code, _, err = cli_main(
-        "infer", "--graph", str(model), "--query", "pr", "--option", "memory_budget=1000000",
+        "infer", "--graph", str(model), "--query", "pr", "--option", "memory_budget=100000",
         "--option", "method=exact",
     )  # fmt: skip
     assert code == 2 and "contraction at width" in err and "memory budget" in err
