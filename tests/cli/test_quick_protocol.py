@@ -1,6 +1,10 @@
-"""configs/quick.toml end to end (issue 6): every controller, both terrains, through the
-process runner, on a shortened path given with --path-file (the command's ``main`` in
-the test process, ``cli_main``; its episodes run in the process pool's workers)."""
+"""configs/quick.toml end to end (issue 6): every controller, both terrains, on a
+shortened path given with --path-file (the command's ``main`` in the test process,
+``cli_main``). Its episodes run serially in this process (``--executor serial``): the
+config's process pool cost two fresh workers, each importing torch, most of the test's
+CPU; evaluate through the process pool is tested by test_evaluate_resume.py
+(``process-sigint``: its episodes equal the serial run's) and the pool itself by
+tests/sim/episodes/test_runner.py (docs/testing.md, third pass)."""
 
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ def test_quick_protocol_writes_table1_plots_and_episodes(tmp_path, cli_main):
     out = tmp_path / "quick"
     code, stdout, stderr = cli_main(
         "evaluate", "--config", str(ROOT / "configs" / "quick.toml"),
-        "--path-file", str(short), "--out", str(out), "--json",
+        "--path-file", str(short), "--out", str(out), "--executor", "serial", "--json",
     )  # fmt: skip
     assert code == 0, stderr
     cells = json.loads(stdout)["cells"]
