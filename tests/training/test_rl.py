@@ -507,7 +507,9 @@ def test_ray_executor_gives_the_serial_result_and_leaves_no_process(serial_env_r
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
     try:
-        got = train_rl(replace(_env_config(), executor="ray", workers=2), tmp_path / "ray")
+        # one worker: the serial comparison of several workers is the process test's;
+        # this one's point is the ray path and the cluster the runner owns
+        got = train_rl(replace(_env_config(), executor="ray", workers=1), tmp_path / "ray")
     finally:
         running.clear()
         watcher.join()
@@ -561,8 +563,12 @@ def test_sigint_keeps_every_finished_update_and_resume_finishes(tmp_path, cli_ma
     assert "resume with:" in err and "--resume" in err
     done = len((out / "log.csv").read_text().splitlines()) - 1
     assert done >= 1 and len(json.loads(_meta(out)["log"])) == done
-    # the resume in this process (the console script's main, tests/conftest.py)
-    code, _, err = cli_main(*args[3:], "--resume", "--updates", str(done + 1))
+    # the resume in this process (the console script's main, tests/conftest.py), serially:
+    # the executor is not a setting a resume must keep (test_process_workers_... and
+    # test_ray_executor_... show it changes no result), and a process worker would be one
+    # more fresh interpreter importing torch
+    code, _, err = cli_main(*args[3:], "--resume", "--updates", str(done + 1),
+                            "--executor", "serial")  # fmt: skip
     assert code == 0, err
     assert len((out / "log.csv").read_text().splitlines()) - 1 == done + 1
 
