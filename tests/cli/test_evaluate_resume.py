@@ -112,7 +112,9 @@ def test_an_interrupted_evaluation_keeps_its_episodes_and_resumes(
 ):
     config, path_file, reference = protocol
     out = tmp_path / "run"
-    command = _command(config, path_file, out, "--executor", executor, "--workers", "2")
+    # one worker: its group is signalled and must be gone as with more, and each worker
+    # is a fresh interpreter importing torch (the pool of several: test_runner.py)
+    command = _command(config, path_file, out, "--executor", executor, "--workers", "1")
     process, stderr, exit_s = _interrupt(command, out, signum, after=2)
     assert process.returncode == code, stderr
     # multiprocessing's resource tracker outlives the command and shares its stderr: a
@@ -215,7 +217,7 @@ def test_ray_evaluation_interrupted_and_resumed(cli_main, protocol, tmp_path):
     pytest.importorskip("ray")
     config, path_file, reference = protocol
     out = tmp_path / "ray"
-    command = _command(config, path_file, out, "--executor", "ray", "--workers", "2")
+    command = _command(config, path_file, out, "--executor", "ray", "--workers", "1")
     process, stderr, exit_s = _interrupt(command, out, signal.SIGINT, after=2)
     assert process.returncode == 130, stderr
     assert exit_s < EXIT_GUARD_S
