@@ -12,15 +12,17 @@ from pgm.formats import load_network
 
 pytest.importorskip("pgmpy")
 
-from pgmpy.factors.discrete import DiscreteFactor  # noqa: E402
-from pgmpy.models import DiscreteMarkovNetwork  # noqa: E402
-from pgmpy.readwrite import BIFReader  # noqa: E402
-
 from pgm.interop import from_pgmpy, to_pgmpy  # noqa: E402
+
+# pgmpy's classes are imported in the tests: its modules pull in scikit-learn, pandas and
+# scipy.stats (2-3 s of CPU), which every xdist worker would pay at collection, also the
+# one that runs none of these tests (docs/testing.md, third pass)
 
 
 @pytest.mark.parametrize("name", ["asia", "alarm"])
 def test_bayesian_network_pgmpy_to_pgm_to_pgmpy_is_equal(name):
+    from pgmpy.readwrite import BIFReader
+
     model = BIFReader(str(resources.files("pgm").joinpath("data", f"{name}.bif"))).get_model()
     graph = from_pgmpy(model)
     assert graph.variable_names == tuple(model.nodes())
@@ -41,6 +43,9 @@ def test_bayesian_network_pgmpy_to_pgm_to_pgmpy_is_equal(name):
 
 
 def test_markov_network_round_trip_keeps_zeros_and_state_names():
+    from pgmpy.factors.discrete import DiscreteFactor
+    from pgmpy.models import DiscreteMarkovNetwork
+
     model = DiscreteMarkovNetwork([("a", "b"), ("b", "c")])
     fab = DiscreteFactor(
         ["a", "b"],
@@ -68,6 +73,8 @@ def test_markov_network_round_trip_keeps_zeros_and_state_names():
 
 
 def test_refusals_are_clear():
+    from pgmpy.models import DiscreteMarkovNetwork
+
     with pytest.raises(SpecError, match="expected a discrete pgmpy Bayesian or Markov network"):
         from_pgmpy(object())
     loose = FactorGraph(
