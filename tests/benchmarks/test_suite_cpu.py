@@ -24,7 +24,9 @@ def test_the_plugin_records_each_test_and_the_report_ranks_by_cpu(tmp_path):
         "    pass\n"
     )
     prefix = tmp_path / "cpu"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "benchmarks"), "SUITE_CPU_OUT": str(prefix)}
+    # not this run's xdist worker: the inner run names its file by PYTEST_XDIST_WORKER
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_")}
+    env |= {"PYTHONPATH": str(ROOT / "benchmarks"), "SUITE_CPU_OUT": str(prefix)}
     run = subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "suite_cpu", "-q", "-p", "no:cacheprovider",
          "test_busy.py"],
