@@ -6,7 +6,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from pgm import FactorGraph, TabularFactor, Variable
+from pgm import FactorGraph, TabularFactor, Variable, orders
+from pgm.min_fill_kernel import min_fill_kernel
 from pgm.orders import min_fill_order
 
 
@@ -94,3 +95,53 @@ def test_expansion_order_completes_factors_greedily(seed):
         rivals = [u for u in range(25) if u not in seen and component[u] == component[v]]
         assert key(v) == max(key(u) for u in rivals)
         seen.add(v)
+
+
+def _random_scopes(rng, n, count, largest=4):
+    return [
+        sorted({int(x) for x in rng.choice(n, int(rng.integers(1, largest + 1)), replace=False)})
+        for _ in range(count)
+    ]
+
+
+@pytest.mark.parametrize("weighted", [False, True], ids=["plain", "weighted"])
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_min_fill_makes_the_python_loops_choices(seed, weighted):
+    # n across a 64-bit word boundary; a kept subset; dense and sparse graphs
+    rng = np.random.default_rng(300 + seed)
+    n = int(rng.integers(60, 200))
+    sizes = [int(s) for s in rng.choice([2, 3, 10, 40], size=n)] if weighted else None
+    scopes = _random_scopes(rng, n, int(rng.integers(n // 2, 4 * n)), largest=5)
+    keep = sorted(int(i) for i in np.flatnonzero(rng.random(n) < 0.85))
+    python = orders._python_min_fill(n, scopes, set(keep), sizes, None)
+    assert min_fill_kernel(n, scopes, keep, sizes) == python
+    if seed == 0:
+        assert python == _rescan_min_fill(n, scopes, keep, sizes)
+
+
+def test_a_large_graph_takes_the_compiled_path_with_the_same_order(monkeypatch):
+    # banded (each scope within 8 consecutive variables): a low width keeps the Python
+    # reference fast at this size, and the bits straddle 65 words per row
+    rng = np.random.default_rng(7)
+    n = orders._KERNEL_NODES + 37
+    ahead = [i + 1 + rng.choice(8, int(rng.integers(0, 3)), replace=False) for i in range(n - 9)]
+    scopes = [sorted({i, *(int(x) for x in later)}) for i, later in enumerate(ahead)]
+    calls = []
+    real = orders._kernel_order
+    monkeypatch.setattr(orders, "_kernel_order", lambda *a: calls.append(1) or real(*a))
+    order = min_fill_order(n, scopes, range(n))
+    assert calls == [1]
+    assert order == orders._python_min_fill(n, scopes, set(range(n)), None, None)
+
+
+def test_too_much_python_work_hands_over_to_the_compiled_loop(monkeypatch):
+    rng = np.random.default_rng(8)
+    n = 150
+    scopes = _random_scopes(rng, n, 600)
+    want = orders._python_min_fill(n, scopes, set(range(n)), None, None)
+    calls = []
+    real = orders._kernel_order
+    monkeypatch.setattr(orders, "_kernel_order", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setattr(orders, "_KERNEL_WORK", 1_000)
+    assert min_fill_order(n, scopes, range(n)) == want
+    assert calls == [1]
