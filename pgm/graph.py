@@ -1,7 +1,8 @@
-"""The factor graph: variables, context inputs and factors, with a networkx graph underneath.
+"""The factor graph: variables, context inputs and factors, with a networkx view.
 
-The networkx graph is bipartite: variable nodes ``("variable", name)`` and factor nodes
-``("factor", name)``, with an edge between a factor and each variable in its scope.
+The networkx view (:meth:`FactorGraph.to_networkx`) is bipartite: variable nodes
+``("variable", name)`` and factor nodes ``("factor", name)``, with an edge between a
+factor and each variable in its scope.
 Context inputs are not nodes of the bipartite graph (they are always observed); the
 drawing shows them.
 """
@@ -99,14 +100,6 @@ class FactorGraph:
         self._contexts = contexts
         self._factors = tuple(bound)
         self._factor_index = {f.name: i for i, f in enumerate(bound)}
-        g = nx.Graph()
-        for v in variables:
-            g.add_node(("variable", v.name), bipartite=0, size=v.size)
-        for f in bound:
-            g.add_node(("factor", f.name), bipartite=1, kind=_kind(f))
-            for v in f.scope:
-                g.add_edge(("factor", f.name), ("variable", v))
-        self._nx = g
         self._sizes = tuple(v.size for v in variables)
         self._scope_axes = tuple(tuple(index[v] for v in f.scope) for f in bound)
         # The graph is immutable, so its orders are computed once per set of observed
@@ -163,8 +156,18 @@ class FactorGraph:
         return (f for f in self._factors if isinstance(f, NeuralFactor))
 
     def to_networkx(self) -> nx.Graph:
-        """A copy of the bipartite variable-factor graph."""
-        return self._nx.copy()
+        """The bipartite variable-factor graph (a new networkx graph on every call).
+
+        Built on demand, not with the graph: a UAI model of 62,500 tables spends about a
+        second adding its networkx edges, which no inference needs."""
+        g = nx.Graph()
+        for v in self._variables:
+            g.add_node(("variable", v.name), bipartite=0, size=v.size)
+        for f in self._factors:
+            g.add_node(("factor", f.name), bipartite=1, kind=_kind(f))
+            for v in f.scope:
+                g.add_edge(("factor", f.name), ("variable", v))
+        return g
 
     def scope_axes(self, factor: Factor) -> tuple[int, ...]:
         """Variable indices of ``factor``'s scope, in scope order."""

@@ -170,21 +170,26 @@ def join_graph(
         items = sorted(buckets.pop(v, []), key=lambda it: (-len(it[2]), it[2], it[0], it[1]))
         if not items:
             continue
-        groups: list[tuple[set[int], list]] = []
+        # each group: [scope, members, states]; a union's states are the group's times
+        # the new variables' sizes (cheaper than the product over the whole union)
+        groups: list[list] = []
         for item in items:
-            for scope, members in groups:
-                union = scope | set(item[2])
-                if (ibound is None or len(union) <= ibound + 1) and _states(
-                    sizes, union
-                ) <= max_entries:
-                    scope |= set(item[2])
-                    members.append(item)
+            wanted = set(item[2])
+            for group in groups:
+                new = wanted - group[0]
+                states = group[2] * _states(sizes, new)
+                if (ibound is None or len(group[0]) + len(new) <= ibound + 1) and (
+                    states <= max_entries
+                ):
+                    group[0] |= new
+                    group[1].append(item)
+                    group[2] = states
                     break
             else:
-                groups.append((set(item[2]), [item]))
+                groups.append([wanted, [item], _states(sizes, wanted)])
         splits += len(groups) > 1
         previous = None
-        for scope, members in groups:
+        for scope, members, _ in groups:
             c = len(scopes)
             scopes.append(tuple(sorted(scope)))
             placed.append([ident for kind, ident, _ in members if kind == "t"])
