@@ -53,6 +53,52 @@ class _Tokens(Words):
             raise self.error(f"{what} must be {bound}, got {value}", self.pos - 1)
         return value
 
+    def indices(self, count: int, n: int) -> list[int] | None:
+        """The next ``count`` words as variable indices below ``n``, or None (nothing
+        read) if any is not one: then :meth:`integer` reads them one by one and names
+        the bad word."""
+        chunk = self.words[self.pos : self.pos + count]
+        if len(chunk) < count or not all(text.isdigit() for text in chunk):
+            return None
+        values = [int(text) for text in chunk]
+        if max(values) >= n:
+            return None
+        self.pos += count
+        return values
+
+    def all_tables(self, shapes: list[tuple[int, ...]]) -> list[np.ndarray] | None:
+        """Every table from here on at once, as log-potentials of ``shapes``: one
+        validation pass, one conversion and one log over all entries, instead of a few
+        numpy calls per table (62,500 tables in relational_1). None (nothing read) if
+        anything is wrong; the table-by-table reading then finds it and names it."""
+        words, pos = self.words, self.pos
+        spans = []
+        for shape in shapes:
+            count = 1
+            for size in shape:
+                count *= size
+            if pos >= len(words) or words[pos] != str(count):
+                return None
+            spans.append((pos + 1, count))
+            pos += 1 + count
+        if pos > len(words):
+            return None
+        flat: list[str] = []
+        for start, count in spans:
+            flat += words[start : start + count]
+        if not all(NUMBER.fullmatch(text) for text in flat):
+            return None
+        values = np.array(flat, dtype=np.float64)
+        if (values < 0).any():
+            return None
+        logs = log_of(values)
+        self.pos = pos
+        tables, offset = [], 0
+        for (_, count), shape in zip(spans, shapes):
+            tables.append(logs[offset : offset + count].reshape(shape))
+            offset += count
+        return tables
+
     def numbers(self, count: int, what: str) -> np.ndarray:
         start = self.pos
         if start + count > len(self.words):
@@ -86,24 +132,32 @@ def parse_uai(text: str, source: str = "<string>") -> FactorGraph:
     for j in range(m):
         line_pos = tokens.pos
         k = tokens.integer(f"the scope size of factor {j}", low=1, high=n)
-        scope = [tokens.integer(f"a variable of factor {j}", high=n - 1) for _ in range(k)]
+        scope = tokens.indices(k, n) or [
+            tokens.integer(f"a variable of factor {j}", high=n - 1) for _ in range(k)
+        ]
         if len(set(scope)) != k:
             raise tokens.error(f"factor {j}: a variable appears twice in {scope}", line_pos)
         scopes.append((scope, line_pos))
+    shapes = [tuple(sizes[v] for v in scope) for scope, _ in scopes]
+    fast = tokens.all_tables(shapes)
     factors = []
     children: dict[int, int] = {}
     for j, (scope, scope_pos) in enumerate(scopes):
-        shape = tuple(sizes[v] for v in scope)
-        expected = int(np.prod(shape))
-        count_pos = tokens.pos
-        count = tokens.integer(f"the table size of factor {j}")
-        if count != expected:
-            raise tokens.error(
-                f"factor {j}: the table has {count} entries, its scope "
-                f"{[f'x{v}' for v in scope]} needs {expected} (= {' x '.join(map(str, shape))})",
-                count_pos,
-            )
-        table = log_of(tokens.numbers(count, f"factor {j}").reshape(shape))
+        shape = shapes[j]
+        if fast is not None:
+            table = fast[j]
+        else:
+            expected = int(np.prod(shape))
+            count_pos = tokens.pos
+            count = tokens.integer(f"the table size of factor {j}")
+            if count != expected:
+                raise tokens.error(
+                    f"factor {j}: the table has {count} entries, its scope "
+                    f"{[f'x{v}' for v in scope]} needs {expected} "
+                    f"(= {' x '.join(map(str, shape))})",
+                    count_pos,
+                )
+            table = log_of(tokens.numbers(count, f"factor {j}").reshape(shape))
         names = [f"x{v}" for v in scope]
         if network == "BAYES":
             child = scope[-1]

@@ -50,6 +50,14 @@ def test_markov_text_is_read_in_c_order_with_hard_zeros():
     assert score(g, {"x0": 0, "x1": 1, "x2": 1}) == -np.inf
 
 
+def test_tables_read_all_at_once_equal_tables_read_one_by_one():
+    # a table size written "04" and a scope index "01" are valid but not what the
+    # all-at-once pass expects: the reading falls back to table by table
+    odd = MARKOV.replace("\n4\n", "\n04\n").replace("2 0 1\n", "2 0 01\n")
+    assert odd != MARKOV
+    _same(parse_uai(odd), parse_uai(MARKOV))
+
+
 @pytest.mark.parametrize("network", ["MARKOV", "BAYES"])
 def test_read_write_read_is_exact(tmp_path, network):
     asia = load_network("asia")
