@@ -7,7 +7,8 @@ size; the seconds of each (one call; the kernel's compilation or cache load is p
 before timing), their ratio, and whether the two orders are identical (they must be).
 ``pgm.orders.min_fill_order`` picks between them (module constants there).
 
-Run: .venv/bin/python benchmarks/bench_orders.py MODEL.uai [MODEL.uai ...]
+Run: .venv/bin/python benchmarks/bench_orders.py [MODEL.uai ...]
+(default: the committed development subset, ``tests/data/uai2014/MAR/*.uai.gz``)
 """
 
 from __future__ import annotations
@@ -20,15 +21,18 @@ from pgm import orders
 from pgm.formats.uai import read_uai
 from pgm.min_fill_kernel import min_fill_kernel
 
+DEFAULT_MODELS = Path(__file__).resolve().parent.parent / "tests" / "data" / "uai2014" / "MAR"
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("models", nargs="+", type=Path)
+    parser.add_argument("models", nargs="*", type=Path)
     args = parser.parse_args()
+    models = args.models or sorted(DEFAULT_MODELS.glob("*.uai.gz"))
     min_fill_kernel(3, [[0, 1], [1, 2]], [0, 1, 2], [2, 3, 2])  # compile or load once
     print("| model | variables | tables | fill | Python s | kernel s | ratio | same order |")
     print("|---|---|---|---|---|---|---|---|")
-    for path in args.models:
+    for path in models:
         graph = read_uai(path)
         scopes = [graph.scope_axes(f) for f in graph.factors]
         n = len(graph.variables)
@@ -40,7 +44,7 @@ def main() -> None:
             kernel = min_fill_kernel(n, scopes, range(n), weights)
             t2 = time.perf_counter()
             print(
-                f"| {path.stem} | {n} | {len(scopes)} | {kind} | {t1 - t0:.3f} | "
+                f"| {path.name.split('.')[0]} | {n} | {len(scopes)} | {kind} | {t1 - t0:.3f} | "
                 f"{t2 - t1:.4f} | {(t1 - t0) / (t2 - t1):.1f} | {python == kernel} |",
                 flush=True,
             )
