@@ -15,10 +15,10 @@ __all__ = ["adjacency", "max_cardinality_order", "min_fill_order"]
 
 # Where the compiled min-fill takes over from the Python loop (the same order either
 # way): from this many nodes at once, or once the loop has ANDed this many machine
-# words (0.15–0.6 s of Python on UAI problems). Loading the compiled kernel from
+# words (about 0.3 s of Python on UAI problems). Loading the compiled kernel from
 # numba's cache costs ~0.4 s once per process, so small graphs stay in Python.
 _KERNEL_NODES = 4096
-_KERNEL_WORK = 20_000_000
+_KERNEL_WORK = 10_000_000
 # The kernel sums weighted fills in int64: it is used only where the largest possible
 # sum (every pair of neighbours missing, at the largest size) stays below this.
 _INT64_HEADROOM = 2**62
@@ -165,7 +165,10 @@ def _python_min_fill(n, scopes, keep, sizes, work_limit):
         if added:
             for a in members:
                 touched |= bits[a]
-        for u in _members(touched):
+        around = _members(touched)
+        # extracting a set bit from an n-bit integer copies it: count those words too
+        fill.work += (len(members) + len(around)) * fill.words
+        for u in around:
             if u == v or u not in key:
                 continue
             k = (fill.of(u), bits[u].bit_count())
