@@ -36,8 +36,8 @@ imports, torch's among them: a fixed cost of the machine, seconds when it is loa
 (the child's peak resident set, ``ru_maxrss``), ``load`` (the machine's 1-minute load
 average when the child ended: timings on a shared machine are only comparable at
 similar load), ``method`` (what ran; for an approximation its iterations and whether it
-converged), ``exact``, ``upper_bound_log10`` (PR by an approximation: the mini-bucket
-bound on log10 Z). Writes
+converged), ``exact``, ``upper_bound_log10`` and ``lower_bound_log10`` (PR by an approximation:
+the tightened mini-bucket bound on log10 Z, and the sampling's lower bound at 95 %). Writes
 ``OUT/uai_<task>[_<dir name>].md`` (per problem and per family) and ``.csv``.
 
 Without arguments (as ``make bench`` runs it): the committed subset
@@ -139,6 +139,12 @@ def child(model: str, task: str, engine: str, budget: int, method: str = "exact"
                 f"{rep['iterations']} it, {'converged' if rep['converged'] else rep['stopped']}, "
                 f"clusters ≤ {rep['largest_cluster']}"
             )
+        elif "wmb" in answer.stats:  # PR by importance sampling with the tightened bound
+            rep = answer.stats["wmb"]
+            how = (
+                f"{rep['iterations']} WMB it, {answer.stats['samples']} samples, "
+                f"mini-buckets ≤ {rep['largest']}"
+            )
         elif answer.method == "contract":
             width = answer.stats.get("width", math.nan)
             how = f"{answer.stats.get('optimiser')}, width {width:.1f}"
@@ -147,6 +153,8 @@ def child(model: str, task: str, engine: str, budget: int, method: str = "exact"
         row.update(method=f"{answer.method} ({how})", exact=answer.exact)
         if "upper_bound_log10" in answer.stats:
             row["upper_bound_log10"] = answer.stats["upper_bound_log10"]
+        if "lower_bound_log10" in answer.stats:  # at stats["confidence"]
+            row["lower_bound_log10"] = answer.stats["lower_bound_log10"]
     row["solve_s"] = time.perf_counter() - t1
     row["answered"] = "yes"
     if task == "MAR":
@@ -268,6 +276,7 @@ FIELDS = [
     "ub_log10_value",
     "gap_log10",
     "upper_bound_log10",
+    "lower_bound_log10",
     "solve_s",
     "read_s",
     "wall_s",

@@ -14,14 +14,17 @@ problem beyond ``memory_budget`` raises :class:`~pgm.errors.MemoryBudgetError` b
 anything is allocated. ``method="auto"`` decides before contracting
 (:mod:`pgm.infer.auto_rule`: the tree's estimated time and memory against fixed
 limits) and runs either the same exact contraction or an approximation that stops
-within ``approx_seconds``: MAR and PR by IJGP (:mod:`pgm.infer.ijgp`), PR with the
-weighted mini-bucket upper bound on log Z in ``stats["upper_bound"]``, MAP by
+within ``approx_seconds``: MAR by IJGP (:mod:`pgm.infer.ijgp`), PR by importance
+sampling with the tightened weighted mini-bucket's proposal (:mod:`pgm.infer.wmb`,
+:mod:`pgm.infer.wmb_sampling`; the bound on log Z in ``stats["upper_bound"]``, a lower
+bound at 95 % in ``stats["lower_bound"]``), MAP by
 :func:`pgm.infer.map_search.map_search` (its MPLP dual's bound on the MAP value in
 ``stats["upper_bound"]``; the same search as :func:`pgm.infer.auto.solve`'s MAP beyond
 the budget), which ``method="search"`` also runs at any size. The answer's ``method``
-says which ran (``"contract"``, ``"ijgp"``, ``"search"``), ``exact`` whether it is exact
-(a search whose bound meets its value is), ``stats["auto"]`` the decision and, for IJGP,
-``stats["ijgp"]`` its convergence report (never silent: not converging also warns).
+says which ran (``"contract"``, ``"ijgp"``, ``"wmb-is"``, ``"search"``), ``exact``
+whether it is exact (a search whose bound meets its value is), ``stats["auto"]`` the
+decision and, for IJGP, ``stats["ijgp"]`` its convergence report (never silent: not
+converging also warns); for PR's sampling ``stats["wmb"]`` and ``stats["sampling"]``.
 """
 
 from __future__ import annotations
@@ -41,8 +44,9 @@ from pgm.infer.budget import BYTES_PER_ENTRY, DEFAULT_MEMORY_BUDGET
 from pgm.infer.candidates import impossible_message
 from pgm.infer.ijgp import ijgp
 from pgm.infer.map_search import map_search
-from pgm.infer.mini_bucket import mini_bucket
 from pgm.infer.tensor_network import contract_tables, log_z_of_tables, map_of_tables
+from pgm.infer.wmb import wmb
+from pgm.infer.wmb_sampling import wmb_importance
 from pgm.tables import LogTables, evaluate
 
 __all__ = [
@@ -50,9 +54,11 @@ __all__ = [
     "BOUND_ENTRIES",
     "IJGP_ENTRIES",
     "IJGP_ITERATIONS",
+    "IS_SAMPLES",
     "METHODS",
     "TASKS",
     "TaskAnswer",
+    "WMB_SHARE",
     "solve",
 ]
 
@@ -72,9 +78,14 @@ it, :func:`pgm.infer.ijgp.auto_entries`). Fixed on the development subset (docs)
 IJGP_ITERATIONS = 50
 """IJGP's iteration cap under ``auto``."""
 BOUND_ENTRIES = 1 << 18
-"""States a mini-bucket of the upper bound may have (2 MB of float64): on linkage_11 the
-bound took 0.6 / 1.1 / 6.4 s at 2^16 / 2^18 / 2^20 states (load 11), 14.9 / 13.1 / 11.7
-above log10 Z: a larger one buys little tightness for the time it takes from IJGP."""
+"""States a mini-bucket of PR's weighted mini-bucket may have (2 MB of float64). Fixed
+on development problems (docs/pgm.md, "PR beyond exact")."""
+WMB_SHARE = 0.4
+"""PR beyond exact: the share of the time left that tightens the bound (the sampling
+gets the rest). Fixed on development problems (docs)."""
+IS_SAMPLES = 1_000_000
+"""PR beyond exact: the most importance samples drawn (the time limit stops it first on
+large problems)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,13 +128,15 @@ def solve(
     memory_budget: int = DEFAULT_MEMORY_BUDGET,
     approx_seconds: float = APPROX_SECONDS,
     exact_seconds: float = EXACT_SECONDS,
+    seed: int = 0,
 ) -> TaskAnswer:
     """Answer ``task`` on ``graph`` given ``evidence`` (variable index → value index).
 
     With ``method="auto"``: ``exact_seconds`` is the rule's limit on the exact
     contraction's estimated seconds (:mod:`pgm.infer.auto_rule`; raise it for a longer
     time limit), ``approx_seconds`` the time after which an approximation stops
-    iterating (its answer then says so; the iteration cap may stop it first).
+    iterating (its answer then says so; the iteration cap may stop it first), ``seed``
+    seeds PR's importance sampling.
     """
     if task not in TASKS:
         raise SpecError(f"unknown UAI task {task!r}; tasks: {', '.join(TASKS)}")
@@ -135,6 +148,8 @@ def solve(
         or not approx_seconds > 0
     ):
         raise SpecError(f"approx_seconds must be a positive number, got {approx_seconds!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise SpecError(f"seed must be an integer, got {seed!r}")
     if method == "search" and task != "MAP":
         raise SpecError(f"UAI solver method 'search' answers task MAP only, got {task!r}")
     t0 = time.perf_counter()
@@ -148,7 +163,7 @@ def solve(
         auto = {"auto": decision.report()}
         if not decision.exact:
             return _approximate(graph, tables, observed, task, memory_budget, auto,
-                                approx_seconds, t0)  # fmt: skip
+                                approx_seconds, seed, t0)  # fmt: skip
         plan = decision.plan
     answer = _exact(graph, tables, observed, task, memory_budget, plan, t0)
     if auto is not None:
@@ -199,6 +214,7 @@ def _approximate(
     memory_budget: int,
     auto: dict,
     seconds: float,
+    seed: int,
     t0: float,
 ) -> TaskAnswer:
     """The task answered approximately (``auto`` found exact too costly), within the
@@ -208,10 +224,8 @@ def _approximate(
         return _approximate_map(graph, tables, auto, seconds, t0)
     stats: dict[str, Any] = dict(auto)
     order = tables_order(graph, tables)
-    if task == "PR":  # the bound first: its cost is fixed by its size, IJGP's is not
-        bound = mini_bucket(tables, order, kind="sum", max_entries=bound_entries)
-        stats["upper_bound"] = float(bound.upper)
-        stats["upper_bound_log10"] = float(bound.upper) / math.log(10.0)
+    if task == "PR":
+        return _approximate_pr(tables, order, bound_entries, stats, seconds, seed, t0)
     remaining = max(seconds - (time.perf_counter() - t0), 0.1)
     # the clusters, their beliefs and a temporary: about three tables' worth of entries
     entries = max(min(IJGP_ENTRIES, memory_budget // (3 * BYTES_PER_ENTRY)), 1)
@@ -237,6 +251,26 @@ def _approximate(
         task, "ijgp", result.exact, log_z=result.log_partition, marginals=tuple(marginals),
         stats=_timed(stats, t0),
     )  # fmt: skip
+
+
+def _approximate_pr(tables, order, entries, stats, seconds, seed, t0) -> TaskAnswer:
+    """log Z by importance sampling with the tightened weighted mini-bucket's proposal
+    (:mod:`pgm.infer.wmb_sampling`): the bound is tightened for ``WMB_SHARE`` of the time
+    left, the sampling takes the rest; the answer carries the bound and the lower bound."""
+    left = max(seconds - (time.perf_counter() - t0), 0.1)
+    bound = wmb(tables, order, max_entries=entries, max_iter=100, time_limit=WMB_SHARE * left)
+    stats.update(estimate="wmb-is", wmb=bound.report(), upper_bound=float(bound.upper))
+    stats["upper_bound_log10"] = float(bound.upper) / math.log(10.0)
+    if bound.exact:  # no bucket split: the bound is log Z, nothing to sample
+        stats.update(lower_bound=float(bound.upper), confidence=1.0, samples=0)
+        stats["lower_bound_log10"] = stats["upper_bound_log10"]
+        return TaskAnswer("PR", "wmb-is", True, log_z=bound.upper, stats=_timed(stats, t0))
+    left = max(seconds - (time.perf_counter() - t0), 0.1)
+    found = wmb_importance(tables, bound, samples=IS_SAMPLES, seed=seed, time_limit=left)
+    stats.update(sampling=found.report(), lower_bound=float(found.lower))
+    stats.update(confidence=found.confidence, samples=found.samples)
+    stats["lower_bound_log10"] = float(found.lower) / math.log(10.0)
+    return TaskAnswer("PR", "wmb-is", False, log_z=found.log_z, stats=_timed(stats, t0))
 
 
 def _approximate_map(graph, tables, auto, seconds, t0) -> TaskAnswer:

@@ -1,6 +1,7 @@
 """uai_task.solve(method="auto"): the rule decides before contracting (pgm.infer.auto_rule),
-exact below the estimated-cost limit, IJGP (MAR, PR with the mini-bucket bound) or BP
-(MAP) above it, and the answer says which ran and whether it is exact."""
+exact below the estimated-cost limit, IJGP (MAR), importance sampling with the tightened
+mini-bucket (PR) or the MAP search above it, and the answer says which ran and whether it
+is exact."""
 
 from __future__ import annotations
 
@@ -81,13 +82,29 @@ def test_past_the_limit_ijgp_answers_and_says_so():
     assert max(h) < 1e-6 if got.exact else max(h) < 0.05
 
 
-def test_pr_past_the_limit_reports_the_upper_bound():
+def test_pr_past_the_limit_samples_with_the_tightened_bound():
     exact = solve(GRID, EVIDENCE, "PR")
-    got = solve(GRID, EVIDENCE, "PR", method="auto", exact_seconds=TOO_SLOW, memory_budget=10**9)
-    assert got.method == "ijgp" and "upper_bound" in got.stats
-    assert got.stats["upper_bound"] >= exact.log_z - 1e-9
+    # mini-buckets of at most 9 states (the budget's 72 bytes): buckets are split
+    split = {
+        "method": "auto",
+        "exact_seconds": TOO_SLOW,
+        "memory_budget": 72,
+        "approx_seconds": 1.0,
+    }
+    got = solve(GRID, EVIDENCE, "PR", **split)
+    assert got.method == "wmb-is" and not got.exact and got.stats["estimate"] == "wmb-is"
+    assert got.stats["wmb"]["splits"] > 0 and got.stats["samples"] > 0
+    assert got.stats["wmb"]["upper"] < got.stats["wmb"]["initial"]  # tightened
+    assert got.stats["lower_bound"] <= exact.log_z <= got.stats["upper_bound"] + 1e-9
     assert got.stats["upper_bound_log10"] == pytest.approx(got.stats["upper_bound"] / math.log(10))
+    assert got.stats["confidence"] == 0.95
     assert abs(got.log10_z - exact.log10_z) < 0.05
+    other = solve(GRID, EVIDENCE, "PR", **split, seed=1)
+    assert other.log_z != got.log_z and abs(other.log10_z - exact.log10_z) < 0.05
+    # mini-buckets of 2^18 states hold the whole grid's buckets: exact, no sampling error
+    whole = solve(GRID, EVIDENCE, "PR", method="auto", exact_seconds=TOO_SLOW)
+    assert whole.method == "wmb-is" and whole.exact and whole.stats["samples"] == 0
+    assert whole.log_z == pytest.approx(exact.log_z, abs=1e-9)
 
 
 def test_ijgp_not_converging_warns_through_auto():
@@ -120,6 +137,7 @@ def test_map_past_the_limit_is_the_search_with_a_bound():
         ({"approx_seconds": 0}, "approx_seconds must be a positive number"),
         ({"exact_seconds": -1.0}, "exact_seconds must be a positive number"),
         ({"method": "ijgp"}, "unknown UAI solver method 'ijgp'"),
+        ({"seed": 1.5}, "seed must be an integer"),
     ],
 )
 def test_bad_options_are_rejected(options, message):

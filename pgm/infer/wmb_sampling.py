@@ -1,0 +1,176 @@
+"""Importance sampling with the weighted mini-bucket proposal: log Z with probabilistic bounds.
+
+Liu, Fisher & Ihler (2015, "Probabilistic variational bounds for graphical models"):
+the tightened bound of :func:`pgm.infer.wmb.wmb` defines a proposal that samples the
+variables backwards along the elimination order, each from the mixture, with its
+bucket's Hölder weights, of its mini-buckets' conditionals
+``q_j(x_v | x_sep) = exp((B_j − m_j) / w_j)``. Then
+
+- the importance weight ``f(x) / q(x)`` has mean **Z** (unbiased), and
+- it is at most the bound ``U`` for every ``x`` (the weighted arithmetic mean of the
+  conditionals is at least their weighted geometric mean, whose product telescopes to
+  ``f(x) / U``), so the weights are bounded and finite-sample bounds hold.
+
+From ``n`` weights with mean ``Ẑ`` this reports ``log Ẑ``, and a **lower bound on log
+Z holding with probability at least** ``1 − delta``: the larger of Markov's
+(``Z ≥ Ẑ · delta/2`` with probability ``1 − delta/2``) and the empirical Bernstein bound
+(Maurer & Pontil 2009) on weights scaled into ``[0, 1]`` by ``U`` (at ``delta/2``), a
+union bound over the two. The upper bound stays the deterministic ``U``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from pgm.errors import SpecError
+from pgm.infer.wmb import WMBResult, conditional, forward_messages
+from pgm.tables import LogTables, expand, logsumexp
+
+__all__ = ["ISResult", "wmb_importance"]
+
+
+@dataclass(frozen=True, eq=False)
+class ISResult:
+    """Importance-sampling estimate of log Z (nats).
+
+    | field      | type  | meaning                                                    |
+    |------------|-------|------------------------------------------------------------|
+    | log_z      | float | log of the mean importance weight (Ẑ is unbiased for Z)    |
+    | lower      | float | lower bound on log Z with probability ≥ ``confidence``     |
+    | upper      | float | the mini-bucket bound (deterministic)                      |
+    | confidence | float | ``1 − delta``                                              |
+    | samples    | int   | weights drawn                                              |
+    | zero       | int   | of which zero (the sample has no mass)                     |
+    | ess        | float | effective sample size ``(Σ w)² / Σ w²``                    |
+    | stopped    | str   | ``"samples"`` or ``"time_limit"``                          |
+    """
+
+    log_z: float
+    lower: float
+    upper: float
+    confidence: float
+    samples: int
+    zero: int
+    ess: float
+    stopped: str
+
+    def report(self) -> dict:
+        """A JSON-able summary."""
+        return dict(self.__dict__)
+
+
+def _draw(tables: LogTables, bound: WMBResult, messages, n: int, rng) -> np.ndarray:
+    """``n`` samples of the proposal → their log importance weights ``(n,)``."""
+    sizes = tables.sizes
+    nodes = bound.nodes
+    x = np.zeros((n, len(sizes)), dtype=np.intp)
+    log_q = np.zeros(n)
+    dead = np.zeros(n, dtype=bool)
+    rows = np.arange(n)
+    for v, ids in zip(reversed(bound.order), reversed(bound.buckets)):
+        if not ids:  # no table: uniform
+            x[:, v] = rng.integers(sizes[v], size=n)
+            log_q -= math.log(sizes[v])
+            continue
+        parts = []
+        for j in ids:
+            node = nodes[j]
+            b = node.theta
+            for c in node.children:
+                b = b + expand(messages[c], nodes[c].sep, node.axes)
+            axis = node.axes.index(v)
+            lq = np.moveaxis(conditional(b, messages[j], axis, node.weight), axis, -1)
+            picked = lq[tuple(x[:, a] for a in node.sep)] if node.sep else lq[None, :]
+            parts.append(np.broadcast_to(picked, (n, sizes[v])))
+        comp = np.stack(parts)  # (mini-buckets, n, size)
+        weights = np.array([nodes[j].weight for j in ids])
+        chosen = rng.choice(len(ids), size=n, p=weights / weights.sum())
+        lp = comp[chosen, rows]  # (n, size): the chosen conditional
+        norm = logsumexp(lp, 1)
+        empty = ~np.isfinite(norm)  # no mass below this sample: its weight is zero
+        dead |= empty
+        p = np.exp(lp - np.where(empty, 0.0, norm)[:, None])
+        p = np.where(empty[:, None], 1.0 / sizes[v], p)
+        p = p / p.sum(axis=1, keepdims=True)
+        u = rng.random(n)
+        xv = np.minimum((p.cumsum(axis=1) < u[:, None]).sum(axis=1), sizes[v] - 1)
+        x[:, v] = xv
+        mix = logsumexp(np.log(weights)[:, None] + comp[:, rows, xv], 0)
+        log_q -= np.where(np.isfinite(mix), -mix, 0.0)
+    with np.errstate(invalid="ignore"):
+        log_w = tables.score(x) - log_q  # score holds the constant tables
+    return np.where(dead | ~np.isfinite(log_w), -np.inf, log_w)
+
+
+def _lower(log_w: np.ndarray, upper: float, delta: float) -> float:
+    n = log_w.size
+    log_mean = float(logsumexp(log_w, 0)) - math.log(n)
+    markov = log_mean + math.log(delta / 2)
+    if n < 2:
+        return markov
+    s = np.exp(log_w - upper)  # in [0, 1] (the weights are at most the bound)
+    mean, var = float(s.mean()), float(s.var(ddof=1))
+    log_term = math.log(4 / delta)
+    bernstein = mean - math.sqrt(2 * var * log_term / n) - 7 * log_term / (3 * (n - 1))
+    return max(markov, upper + math.log(bernstein)) if bernstein > 0 else markov
+
+
+def wmb_importance(
+    tables: LogTables,
+    bound: WMBResult,
+    *,
+    samples: int = 100_000,
+    batch: int = 2048,
+    seed: int = 0,
+    time_limit: float | None = None,
+    delta: float = 0.05,
+) -> ISResult:
+    """Estimate log Z by importance sampling with ``bound``'s proposal (``bound`` from
+    :func:`pgm.infer.wmb.wmb` on the same ``tables``).
+
+    Draws batches of ``batch`` until ``samples`` are drawn or ``time_limit`` seconds have
+    passed (checked before each batch from the last one's duration; at least one batch);
+    ``seed`` seeds the generator; ``delta`` the lower bound's failure probability.
+    """
+    for name, value in (("samples", samples), ("batch", batch)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise SpecError(f"wmb_importance: {name} must be a positive integer, got {value!r}")
+    if not 0 < delta < 1:
+        raise SpecError(f"wmb_importance: delta must be in (0, 1), got {delta!r}")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    messages = forward_messages(bound.nodes, bound.buckets)
+    drawn: list[np.ndarray] = []
+    count, stopped, last = 0, "samples", 0.0
+    while count < samples:
+        if drawn and time_limit is not None and time.perf_counter() - t0 + last > time_limit:
+            stopped = "time_limit"
+            break
+        start = time.perf_counter()
+        size = min(batch, samples - count)
+        drawn.append(_draw(tables, bound, messages, size, rng))
+        count += size
+        last = time.perf_counter() - start
+    log_w = np.concatenate(drawn)
+    # the weights cannot exceed the bound; rounding may put one a hair above it
+    log_w = np.minimum(log_w, bound.upper)
+    finite = np.isfinite(log_w)
+    log_mean = float(logsumexp(log_w, 0)) - math.log(log_w.size)
+    if finite.any():
+        ess = float(math.exp(2 * logsumexp(log_w[finite], 0) - logsumexp(2 * log_w[finite], 0)))
+    else:
+        ess = 0.0
+    return ISResult(
+        log_z=log_mean,
+        lower=_lower(log_w, bound.upper, delta),
+        upper=bound.upper,
+        confidence=1 - delta,
+        samples=int(log_w.size),
+        zero=int((~finite).sum()),
+        ess=ess,
+        stopped=stopped,
+    )

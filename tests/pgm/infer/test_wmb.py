@@ -1,0 +1,103 @@
+"""The tightened weighted mini-bucket bound against brute force: always an upper bound on
+log Z, exact at the induced width, never looser than the uniform-weight bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pgm_test_helpers import brute_force_joint, random_context, random_evidence, random_graph
+
+from pgm import SpecError, evaluate
+from pgm.infer.budget import elimination_cost
+from pgm.infer.mini_bucket import mini_bucket
+from pgm.infer.wmb import wmb
+from pgm.tables import LogTables, logsumexp
+
+SEEDS = list(range(2, 45, 3))  # loopy graphs
+
+
+def _case(seed, evidence=False, zeros=0.0):
+    graph = random_graph(seed, "loopy")
+    tables = evaluate(graph, random_context(seed))
+    if zeros:
+        rng = np.random.default_rng(seed)
+        cut = []
+        for t in tables.tables:
+            t = np.array(t, dtype=np.float64)
+            t[rng.random(t.shape) < zeros] = -np.inf
+            cut.append(t)
+        tables = LogTables(tables.sizes, tables.axes, tuple(cut))
+    if evidence:
+        tables = tables.observe(graph.evidence_indices(random_evidence(graph, seed, 1)))
+    observed = tables.observed_set
+    order = tuple(v for v in graph.elimination_order(observed) if v not in observed)
+    joint = brute_force_joint(tables)
+    return tables, order, float(logsumexp(joint, axis=tuple(range(joint.ndim))))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_an_upper_bound_tighter_than_uniform_and_exact_at_the_induced_width(seed):
+    tables, order, log_z = _case(seed, evidence=seed % 2 == 1)
+    width = elimination_cost(tables, order).induced_width
+    for ibound in range(1, width + 1):
+        uniform = mini_bucket(tables, order, ibound=ibound).upper
+        got = wmb(tables, order, ibound=ibound)
+        assert got.initial == pytest.approx(uniform, abs=1e-9)  # the same mini-buckets
+        assert log_z - 1e-9 <= got.upper <= uniform + 1e-12
+        assert got.upper == min(got.history)
+        if ibound == width:
+            assert got.exact and got.splits == 0 and got.stopped == "exact"
+            assert got.upper == pytest.approx(log_z, abs=1e-9)
+
+
+def test_the_tightening_closes_most_of_the_gap():
+    gaps = []
+    for seed in SEEDS:
+        tables, order, log_z = _case(seed)
+        got = wmb(tables, order, ibound=1)
+        uniform = mini_bucket(tables, order, ibound=1).upper
+        gaps.append(((got.upper - log_z), (uniform - log_z)))
+    tightened, uniform = np.array(gaps).T
+    assert np.all(uniform > 1e-3)  # every one is split and loose
+    assert tightened.sum() < 0.5 * uniform.sum()  # measured: about a third
+
+
+@pytest.mark.parametrize("seed", SEEDS[:6])
+def test_hard_zeros_keep_the_bound_finite_and_valid(seed):
+    tables, order, log_z = _case(seed, zeros=0.3)
+    got = wmb(tables, order, ibound=1)
+    assert np.isfinite(got.upper) or not np.isfinite(log_z)
+    assert got.upper >= log_z - 1e-9
+    assert all(np.all(~np.isnan(n.theta)) for n in got.nodes)
+
+
+def test_the_shifts_keep_the_tables_total():
+    tables, order, _ = _case(8)
+    got = wmb(tables, order, ibound=1)
+    x = np.stack(np.unravel_index(np.arange(tables.joint_size), tables.sizes), axis=1)
+    total = (
+        sum(n.theta[tuple(x[:, a] for a in n.axes)] for n in got.nodes)
+        + got.constant
+        - sum(np.log(tables.sizes[v]) for v, ids in zip(order, got.buckets) if not ids)
+    )
+    np.testing.assert_allclose(total, tables.score(x), atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"ibound": 0}, "ibound must be a positive integer or None"),
+        ({"max_entries": 0}, "max_entries must be a positive integer"),
+        ({"max_iter": 0}, "max_iter must be a positive integer"),
+    ],
+)
+def test_bad_options_are_named(options, match):
+    tables, order, _ = _case(2)
+    with pytest.raises(SpecError, match=match):
+        wmb(tables, order, **options)
+
+
+def test_an_order_missing_a_variable_is_named():
+    tables, order, _ = _case(2)
+    with pytest.raises(SpecError, match="order must hold every variable"):
+        wmb(tables, order[:-1])
