@@ -45,7 +45,7 @@ from pgm.infer.candidates import impossible_message
 from pgm.infer.ijgp import ijgp
 from pgm.infer.map_search import map_search
 from pgm.infer.tensor_network import contract_tables, log_z_of_tables, map_of_tables
-from pgm.infer.wmb import wmb
+from pgm.infer.wmb import sized_entries, wmb
 from pgm.infer.wmb_sampling import wmb_importance
 from pgm.tables import LogTables, evaluate
 
@@ -59,6 +59,7 @@ __all__ = [
     "TASKS",
     "TaskAnswer",
     "WMB_SHARE",
+    "WMB_TOTAL",
     "solve",
 ]
 
@@ -83,6 +84,11 @@ on development problems (docs/pgm.md, "PR beyond exact")."""
 WMB_SHARE = 0.4
 """PR beyond exact: the share of the time left that tightens the bound (the sampling
 gets the rest). Fixed on development problems (docs)."""
+WMB_TOTAL = 1 << 23
+"""PR beyond exact: the entries all mini-buckets may hold together (64 MB); past it the
+mini-buckets are made smaller (powers of two) until they fit, so that one sweep costs
+about a second (0.1 CPU s per 10^6 entries measured on the development problems, where
+2^18-state mini-buckets hold at most 5.5 · 10^6)."""
 IS_SAMPLES = 1_000_000
 """PR beyond exact: the most importance samples drawn (the time limit stops it first on
 large problems)."""
@@ -257,6 +263,7 @@ def _approximate_pr(tables, order, entries, stats, seconds, seed, t0) -> TaskAns
     """log Z by importance sampling with the tightened weighted mini-bucket's proposal
     (:mod:`pgm.infer.wmb_sampling`): the bound is tightened for ``WMB_SHARE`` of the time
     left, the sampling takes the rest; the answer carries the bound and the lower bound."""
+    entries = sized_entries(tables, order, WMB_TOTAL, entries)
     left = max(seconds - (time.perf_counter() - t0), 0.1)
     bound = wmb(tables, order, max_entries=entries, max_iter=100, time_limit=WMB_SHARE * left)
     stats.update(estimate="wmb-is", wmb=bound.report(), upper_bound=float(bound.upper))

@@ -37,7 +37,15 @@ import numpy as np
 from pgm.errors import SpecError
 from pgm.tables import LogTables, expand, logsumexp
 
-__all__ = ["MiniBucket", "WMBResult", "forward_messages", "conditional", "wmb"]
+__all__ = [
+    "MiniBucket",
+    "WMBResult",
+    "conditional",
+    "forward_messages",
+    "sized_entries",
+    "total_entries",
+    "wmb",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,6 +178,35 @@ def _build(tables: LogTables, order, ibound, max_entries):
         missing = sorted(set().union(*(a for a, _ in live)))
         raise SpecError(f"wmb: order must hold every variable of the tables; missing {missing[:5]}")
     return nodes, tuple(buckets), constant
+
+
+def total_entries(tables: LogTables, order, max_entries: int, ibound: int | None = None) -> int:
+    """Entries of all mini-buckets at ``max_entries`` (from the scopes: no table built)."""
+    sizes = tables.sizes
+    live = [a for a in tables.axes if a]
+    total = 0
+    for v in order:
+        bucket = [(a, None) for a in live if v in a]
+        live = [a for a in live if v not in a]
+        for members in _partition(bucket, sizes, ibound, max_entries) if bucket else ():
+            axes = set().union(*(a for a, _ in members))
+            total += math.prod(sizes[a] for a in axes)
+            sep = tuple(sorted(axes - {v}))
+            if sep:
+                live.append(sep)
+    return total
+
+
+def sized_entries(
+    tables: LogTables, order, budget: int, largest: int, smallest: int = 1 << 8
+) -> int:
+    """The largest power of two ``≤ largest`` (at least ``smallest``) whose mini-buckets
+    hold at most ``budget`` entries in all: the per-mini-bucket size that keeps one sweep's
+    cost within ``budget``, from the scopes alone (the same on every machine)."""
+    size = 1 << (max(largest, 1).bit_length() - 1)
+    while size > smallest and total_entries(tables, order, size) > budget:
+        size //= 2
+    return size
 
 
 def _with(node: MiniBucket, **changes) -> MiniBucket:

@@ -4,12 +4,15 @@ Liu, Fisher & Ihler (2015, "Probabilistic variational bounds for graphical model
 the tightened bound of :func:`pgm.infer.wmb.wmb` defines a proposal that samples the
 variables backwards along the elimination order, each from the mixture, with its
 bucket's Hölder weights, of its mini-buckets' conditionals
-``q_j(x_v | x_sep) = exp((B_j − m_j) / w_j)``. Then
+``q_j(x_v | x_sep) = exp((B_j − m_j) / w_j)``, renormalised over the values that every
+one of them gives mass (a value one of them excludes has ``f = 0`` below it, so the
+support of ``f`` is kept and no sample is spent there). Then
 
 - the importance weight ``f(x) / q(x)`` has mean **Z** (unbiased), and
 - it is at most the bound ``U`` for every ``x`` (the weighted arithmetic mean of the
   conditionals is at least their weighted geometric mean, whose product telescopes to
-  ``f(x) / U``), so the weights are bounded and finite-sample bounds hold.
+  ``f(x) / U``, and renormalising only raises it), so the weights are bounded and
+  finite-sample bounds hold.
 
 From ``n`` weights with mean ``Ẑ`` this reports ``log Ẑ``, and a **lower bound on log
 Z holding with probability at least** ``1 − delta``: the larger of Markov's
@@ -88,19 +91,19 @@ def _draw(tables: LogTables, bound: WMBResult, messages, n: int, rng) -> np.ndar
             parts.append(np.broadcast_to(picked, (n, sizes[v])))
         comp = np.stack(parts)  # (mini-buckets, n, size)
         weights = np.array([nodes[j].weight for j in ids])
-        chosen = rng.choice(len(ids), size=n, p=weights / weights.sum())
-        lp = comp[chosen, rows]  # (n, size): the chosen conditional
-        norm = logsumexp(lp, 1)
-        empty = ~np.isfinite(norm)  # no mass below this sample: its weight is zero
+        mix = logsumexp(np.log(weights)[:, None, None] + comp, 0)  # (n, size)
+        # a value some mini-bucket gives no mass has f = 0 below it: never drawn
+        mix = np.where(np.all(np.isfinite(comp), axis=0), mix, -np.inf)
+        norm = logsumexp(mix, 1)
+        empty = ~np.isfinite(norm)  # no value left: this sample's weight is zero
         dead |= empty
-        p = np.exp(lp - np.where(empty, 0.0, norm)[:, None])
-        p = np.where(empty[:, None], 1.0 / sizes[v], p)
+        norm = np.where(empty, 0.0, norm)
+        p = np.where(empty[:, None], 1.0 / sizes[v], np.exp(mix - norm[:, None]))
         p = p / p.sum(axis=1, keepdims=True)
         u = rng.random(n)
         xv = np.minimum((p.cumsum(axis=1) < u[:, None]).sum(axis=1), sizes[v] - 1)
         x[:, v] = xv
-        mix = logsumexp(np.log(weights)[:, None] + comp[:, rows, xv], 0)
-        log_q -= np.where(np.isfinite(mix), -mix, 0.0)
+        log_q += np.where(empty, 0.0, mix[rows, xv] - norm)
     with np.errstate(invalid="ignore"):
         log_w = tables.score(x) - log_q  # score holds the constant tables
     return np.where(dead | ~np.isfinite(log_w), -np.inf, log_w)
@@ -132,8 +135,10 @@ def wmb_importance(
     """Estimate log Z by importance sampling with ``bound``'s proposal (``bound`` from
     :func:`pgm.infer.wmb.wmb` on the same ``tables``).
 
-    Draws batches of ``batch`` until ``samples`` are drawn or ``time_limit`` seconds have
-    passed (checked before each batch from the last one's duration; at least one batch);
+    Draws batches of ``batch``, ``2 batch``, ``4 batch``… (each batch recomputes the
+    mini-buckets' tables once: larger batches share that cost) until ``samples`` are
+    drawn or ``time_limit`` seconds would pass (checked before each batch from the last
+    one's duration; at least one batch);
     ``seed`` seeds the generator; ``delta`` the lower bound's failure probability.
     """
     for name, value in (("samples", samples), ("batch", batch)):
@@ -151,10 +156,10 @@ def wmb_importance(
             stopped = "time_limit"
             break
         start = time.perf_counter()
-        size = min(batch, samples - count)
+        size = min(batch << min(len(drawn), 20), samples - count)
         drawn.append(_draw(tables, bound, messages, size, rng))
         count += size
-        last = time.perf_counter() - start
+        last = 2 * (time.perf_counter() - start)  # the next batch is twice as large
     log_w = np.concatenate(drawn)
     # the weights cannot exceed the bound; rounding may put one a hair above it
     log_w = np.minimum(log_w, bound.upper)

@@ -10,7 +10,7 @@ from pgm_test_helpers import brute_force_joint, random_context, random_evidence,
 from pgm import SpecError, evaluate
 from pgm.infer.budget import elimination_cost
 from pgm.infer.mini_bucket import mini_bucket
-from pgm.infer.wmb import wmb
+from pgm.infer.wmb import sized_entries, total_entries, wmb
 from pgm.tables import LogTables, logsumexp
 
 SEEDS = list(range(2, 45, 3))  # loopy graphs
@@ -101,3 +101,14 @@ def test_an_order_missing_a_variable_is_named():
     tables, order, _ = _case(2)
     with pytest.raises(SpecError, match="order must hold every variable"):
         wmb(tables, order[:-1])
+
+
+def test_the_entries_count_and_the_size_that_fits_a_total():
+    tables, order, _ = _case(20)
+    for size in (4, 16, 64, 1 << 20):
+        got = wmb(tables, order, max_entries=size)
+        assert total_entries(tables, order, size) == sum(n.theta.size for n in got.nodes)
+    fits = sized_entries(tables, order, budget=total_entries(tables, order, 16), largest=1 << 20,
+                         smallest=2)  # fmt: skip
+    assert total_entries(tables, order, fits) <= total_entries(tables, order, 16)
+    assert fits >= 16 and total_entries(tables, order, 2 * fits) > total_entries(tables, order, 16)
