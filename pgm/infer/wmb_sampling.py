@@ -70,13 +70,13 @@ def _draw(tables: LogTables, bound: WMBResult, messages, n: int, rng) -> np.ndar
     """``n`` samples of the proposal → their log importance weights ``(n,)``."""
     sizes = tables.sizes
     nodes = bound.nodes
-    x = np.zeros((n, len(sizes)), dtype=np.intp)
+    x = np.zeros((len(sizes), n), dtype=np.intp)  # one contiguous row per variable
     log_q = np.zeros(n)
     dead = np.zeros(n, dtype=bool)
     rows = np.arange(n)
     for v, ids in zip(reversed(bound.order), reversed(bound.buckets)):
         if not ids:  # no table: uniform
-            x[:, v] = rng.integers(sizes[v], size=n)
+            x[v] = rng.integers(sizes[v], size=n)
             log_q -= math.log(sizes[v])
             continue
         parts = []
@@ -87,25 +87,31 @@ def _draw(tables: LogTables, bound: WMBResult, messages, n: int, rng) -> np.ndar
                 b = b + expand(messages[c], nodes[c].sep, node.axes)
             axis = node.axes.index(v)
             lq = np.moveaxis(conditional(b, messages[j], axis, node.weight), axis, -1)
-            picked = lq[tuple(x[:, a] for a in node.sep)] if node.sep else lq[None, :]
-            parts.append(np.broadcast_to(picked, (n, sizes[v])))
-        comp = np.stack(parts)  # (mini-buckets, n, size)
-        weights = np.array([nodes[j].weight for j in ids])
-        mix = logsumexp(np.log(weights)[:, None, None] + comp, 0)  # (n, size)
-        # a value some mini-bucket gives no mass has f = 0 below it: never drawn
-        mix = np.where(np.all(np.isfinite(comp), axis=0), mix, -np.inf)
-        norm = logsumexp(mix, 1)
-        empty = ~np.isfinite(norm)  # no value left: this sample's weight is zero
+            if node.sep:  # the rows at the samples' separator values, by flat index
+                flat = np.ravel_multi_index([x[a] for a in node.sep], lq.shape[:-1])
+                parts.append(np.ascontiguousarray(lq).reshape(-1, sizes[v])[flat])
+            else:
+                parts.append(np.broadcast_to(lq, (n, sizes[v])))
+        if len(parts) == 1:  # one mini-bucket: its conditional (-inf: excluded)
+            mix = parts[0]
+        else:
+            comp = np.stack(parts)  # (mini-buckets, n, size)
+            weights = np.array([nodes[j].weight for j in ids])
+            mix = logsumexp(np.log(weights)[:, None, None] + comp, 0)  # (n, size)
+            # a value some mini-bucket gives no mass has f = 0 below it: never drawn
+            mix = np.where(np.all(np.isfinite(comp), axis=0), mix, -np.inf)
+        top = mix.max(axis=1)
+        empty = ~np.isfinite(top)  # no value left: this sample's weight is zero
         dead |= empty
-        norm = np.where(empty, 0.0, norm)
-        p = np.where(empty[:, None], 1.0 / sizes[v], np.exp(mix - norm[:, None]))
-        p = p / p.sum(axis=1, keepdims=True)
-        u = rng.random(n)
-        xv = np.minimum((p.cumsum(axis=1) < u[:, None]).sum(axis=1), sizes[v] - 1)
-        x[:, v] = xv
-        log_q += np.where(empty, 0.0, mix[rows, xv] - norm)
+        top = np.where(empty, 0.0, top)
+        cum = np.exp(mix - top[:, None]).cumsum(axis=1)
+        total = np.where(empty, 1.0, cum[:, -1])
+        xv = np.minimum((cum < (rng.random(n) * total)[:, None]).sum(axis=1), sizes[v] - 1)
+        x[v] = xv
+        # the probability of the value drawn, renormalised exactly as it was drawn
+        log_q += np.where(empty, 0.0, mix[rows, xv] - top - np.log(total))
     with np.errstate(invalid="ignore"):
-        log_w = tables.score(x) - log_q  # score holds the constant tables
+        log_w = tables.score(x.T) - log_q  # score holds the constant tables
     return np.where(dead | ~np.isfinite(log_w), -np.inf, log_w)
 
 
