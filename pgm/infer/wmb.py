@@ -246,17 +246,12 @@ def forward_messages(nodes, buckets) -> list[np.ndarray]:
     return messages
 
 
-def _normalised(logb: np.ndarray) -> np.ndarray:
-    total = logsumexp(logb, tuple(range(logb.ndim)))
-    return logb - (total if np.isfinite(total) else 0.0)
-
-
 def _beliefs(nodes, j, b, msg, beta):
-    """log belief of mini-bucket ``j`` over its clique (normalised)."""
+    """log belief of mini-bucket ``j`` over its clique: ``q_j`` sums to 1 over the
+    variable and ``beta`` (the parent's belief marginal) to 1, so this sums to 1."""
     node = nodes[j]
     axis = node.axes.index(node.var)
-    logb = conditional(b, msg, axis, node.weight) + expand(beta[j], node.sep, node.axes)
-    return _normalised(logb)
+    return conditional(b, msg, axis, node.weight) + expand(beta[j], node.sep, node.axes)
 
 
 def _forward(nodes, buckets, beta, rate: float, step: float):
@@ -265,58 +260,48 @@ def _forward(nodes, buckets, beta, rate: float, step: float):
     for ids in buckets:
         received = {j: _received(nodes, j, messages) for j in ids}
         if len(ids) > 1:
-            _match(nodes, ids, received, beta, rate)
-            _step_weights(nodes, ids, received, beta, step)
+            _tighten(nodes, ids, received, beta, rate, step)
         for j in ids:
             node = nodes[j]
             messages[j] = _message(received[j], node.axes.index(node.var), node.weight)
     return messages
 
 
-def _match(nodes, ids, received, beta, rate):
-    """Moment matching on the bucket's variable (``rate`` of the full shift): shifts that
-    sum to zero."""
-    logmu = {}
-    for j in ids:
-        node = nodes[j]
-        axis = node.axes.index(node.var)
-        msg = _message(received[j], axis, node.weight)
-        logb = _beliefs(nodes, j, received[j], msg, beta)
-        others = tuple(a for a in range(logb.ndim) if a != axis)
-        logmu[j] = _normalised(logsumexp(logb, others) if others else logb)
-    stacked = np.stack([logmu[j] for j in ids])
-    ok = np.all(np.isfinite(stacked), axis=0)  # shift only where every marginal has mass
-    weights = np.array([nodes[j].weight for j in ids])
-    safe = np.where(ok, stacked, 0.0)
-    average = weights @ safe
-    for j, w in zip(ids, weights):
-        node = nodes[j]
-        shift = np.where(ok, rate * w * (average - safe[ids.index(j)]), 0.0)
-        shape = [1] * len(node.axes)
-        shape[node.axes.index(node.var)] = shift.size
-        shift = shift.reshape(shape)
-        nodes[j] = _with(node, theta=node.theta + shift)
-        received[j] = received[j] + shift
-
-
-def _step_weights(nodes, ids, received, beta, step):
-    """A gradient step on the weights (the bound's gradient: conditional entropies)."""
-    entropy = []
+def _tighten(nodes, ids, received, beta, rate, step):
+    """Moment matching on the bucket's variable (``rate`` of the full shift; the shifts
+    sum to zero) and a step on the weights along the bound's gradient, the conditional
+    entropies (taken at the beliefs before the shift: any weights give a bound)."""
+    logmu, entropy = [], []
     for j in ids:
         node = nodes[j]
         axis = node.axes.index(node.var)
         msg = _message(received[j], axis, node.weight)
         logq = conditional(received[j], msg, axis, node.weight)
-        logb = _beliefs(nodes, j, received[j], msg, beta)
-        p = np.exp(logb)
+        logb = logq + expand(beta[j], node.sep, node.axes)
+        others = tuple(a for a in range(logb.ndim) if a != axis)
+        mu = logsumexp(logb, others) if others else logb
+        total = logsumexp(mu, 0)
+        total = total if np.isfinite(total) else 0.0
+        p = np.exp(logb - total)
         entropy.append(-float(np.sum(p * np.where(p > 0, logq, 0.0))))
+        logmu.append(mu - total)
+    stacked = np.stack(logmu)
+    ok = np.all(np.isfinite(stacked), axis=0)  # shift only where every marginal has mass
+    weights = np.array([nodes[j].weight for j in ids])
+    safe = np.where(ok, stacked, 0.0)
+    average = weights @ safe
     h = np.array(entropy)
-    w = np.array([nodes[j].weight for j in ids])
-    w = w * np.exp(np.clip(-step * w * (h - w @ h), -30.0, 30.0))
-    w = np.maximum(w / w.sum(), 1e-6)
-    w = w / w.sum()
-    for j, wj in zip(ids, w):
-        nodes[j] = _with(nodes[j], weight=float(wj))
+    stepped = weights * np.exp(np.clip(-step * weights * (h - weights @ h), -30.0, 30.0))
+    stepped = np.maximum(stepped / stepped.sum(), 1e-6)
+    stepped = stepped / stepped.sum()
+    for k, (j, w) in enumerate(zip(ids, weights)):
+        node = nodes[j]
+        shift = np.where(ok, rate * w * (average - safe[k]), 0.0)
+        shape = [1] * len(node.axes)
+        shape[node.axes.index(node.var)] = shift.size
+        shift = shift.reshape(shape)
+        nodes[j] = _with(node, theta=node.theta + shift, weight=float(stepped[k]))
+        received[j] = received[j] + shift
 
 
 def _backward(nodes, buckets, messages) -> list[np.ndarray]:
