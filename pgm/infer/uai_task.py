@@ -54,6 +54,7 @@ __all__ = [
     "BOUND_ENTRIES",
     "IJGP_ENTRIES",
     "IJGP_ITERATIONS",
+    "IS_GRACE",
     "IS_SAMPLES",
     "METHODS",
     "TASKS",
@@ -89,6 +90,9 @@ WMB_TOTAL = 1 << 23
 mini-buckets are made smaller (powers of two) until they fit, so that one sweep costs
 about a second (0.1 CPU s per 10^6 entries measured on the development problems, where
 2^18-state mini-buckets hold at most 5.5 · 10^6)."""
+IS_GRACE = 4.0
+"""PR beyond exact: seconds past ``approx_seconds`` that the sampling may go on while
+every weight it drew is zero (then the answer is the upper bound, ``stats`` saying so)."""
 IS_SAMPLES = 1_000_000
 """PR beyond exact: the most importance samples drawn (the time limit stops it first on
 large problems)."""
@@ -273,11 +277,15 @@ def _approximate_pr(tables, order, entries, stats, seconds, seed, t0) -> TaskAns
         stats["lower_bound_log10"] = stats["upper_bound_log10"]
         return TaskAnswer("PR", "wmb-is", True, log_z=bound.upper, stats=_timed(stats, t0))
     left = max(seconds - (time.perf_counter() - t0), 0.1)
-    found = wmb_importance(tables, bound, samples=IS_SAMPLES, seed=seed, time_limit=left)
+    found = wmb_importance(tables, bound, samples=IS_SAMPLES, seed=seed, time_limit=left,
+                           grace=IS_GRACE)  # fmt: skip
     stats.update(sampling=found.report(), lower_bound=float(found.lower))
     stats.update(confidence=found.confidence, samples=found.samples)
     stats["lower_bound_log10"] = float(found.lower) / math.log(10.0)
-    return TaskAnswer("PR", "wmb-is", False, log_z=found.log_z, stats=_timed(stats, t0))
+    log_z = found.log_z
+    if not np.isfinite(log_z):  # every sample had zero weight: the bound, and say so
+        stats["estimate"], log_z = "wmb-bound (every sample had zero weight)", bound.upper
+    return TaskAnswer("PR", "wmb-is", False, log_z=log_z, stats=_timed(stats, t0))
 
 
 def _approximate_map(graph, tables, auto, seconds, t0) -> TaskAnswer:

@@ -136,6 +136,7 @@ def wmb_importance(
     batch: int = 2048,
     seed: int = 0,
     time_limit: float | None = None,
+    grace: float = 0.0,
     delta: float = 0.05,
 ) -> ISResult:
     """Estimate log Z by importance sampling with ``bound``'s proposal (``bound`` from
@@ -144,26 +145,31 @@ def wmb_importance(
     Draws batches of ``batch``, ``2 batch``, ``4 batch``… (each batch recomputes the
     mini-buckets' tables once: larger batches share that cost) until ``samples`` are
     drawn or ``time_limit`` seconds would pass (checked before each batch from the last
-    one's duration; at least one batch);
-    ``seed`` seeds the generator; ``delta`` the lower bound's failure probability.
+    one's duration; at least one batch; while every weight drawn is zero, ``grace``
+    seconds more); ``seed`` seeds the generator; ``delta`` the lower bound's failure
+    probability.
     """
     for name, value in (("samples", samples), ("batch", batch)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise SpecError(f"wmb_importance: {name} must be a positive integer, got {value!r}")
+    if not grace >= 0:
+        raise SpecError(f"wmb_importance: grace must be a number of seconds ≥ 0, got {grace!r}")
     if not 0 < delta < 1:
         raise SpecError(f"wmb_importance: delta must be in (0, 1), got {delta!r}")
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     messages = forward_messages(bound.nodes, bound.buckets)
     drawn: list[np.ndarray] = []
-    count, stopped, last = 0, "samples", 0.0
+    count, stopped, last, alive = 0, "samples", 0.0, False
     while count < samples:
-        if drawn and time_limit is not None and time.perf_counter() - t0 + last > time_limit:
+        limit = None if time_limit is None else time_limit + (0.0 if alive else grace)
+        if drawn and limit is not None and time.perf_counter() - t0 + last > limit:
             stopped = "time_limit"
             break
         start = time.perf_counter()
         size = min(batch << min(len(drawn), 20), samples - count)
         drawn.append(_draw(tables, bound, messages, size, rng))
+        alive = alive or bool(np.isfinite(drawn[-1]).any())
         count += size
         last = 2 * (time.perf_counter() - start)  # the next batch is twice as large
     log_w = np.concatenate(drawn)

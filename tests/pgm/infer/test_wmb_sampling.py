@@ -69,6 +69,7 @@ def test_hard_zeros_give_zero_weights_not_nans():
         ({"samples": 0}, "samples must be a positive integer"),
         ({"batch": 1.5}, "batch must be a positive integer"),
         ({"delta": 1.0}, "delta must be in"),
+        ({"grace": -1.0}, "grace must be a number of seconds"),
     ],
 )
 def test_bad_options_are_named(options, match):
@@ -85,3 +86,17 @@ def test_logsumexp_of_the_weights_is_the_estimate():
     log_w = _draw(tables, bound, forward_messages(bound.nodes, bound.buckets), 1000,
                   np.random.default_rng(2))  # fmt: skip
     assert got.log_z == pytest.approx(float(logsumexp(log_w, 0)) - math.log(1000), abs=1e-12)
+
+
+def test_every_weight_zero_draws_on_for_the_grace():
+    tables, order, log_z = _case(14, zeros=0.5)  # half the entries hard zeros
+    bound = wmb(tables, order, ibound=1)
+    # seed 0's first sample has zero weight (found by trying seeds): with no time left
+    # the sampling stops after that batch of one, with grace it draws on
+    quick = wmb_importance(tables, bound, samples=10**6, batch=1, seed=0, time_limit=0.0)
+    assert quick.samples == 1 and quick.zero == 1 and quick.log_z == -np.inf
+    patient = wmb_importance(
+        tables, bound, samples=10**6, batch=1, seed=0, time_limit=0.0, grace=30.0
+    )
+    assert 1 < patient.samples < 10**6 and patient.zero < patient.samples
+    assert patient.lower <= log_z <= patient.upper + 1e-9
