@@ -112,3 +112,30 @@ def test_the_entries_count_and_the_size_that_fits_a_total():
                          smallest=2)  # fmt: skip
     assert total_entries(tables, order, fits) <= total_entries(tables, order, 16)
     assert fits >= 16 and total_entries(tables, order, 2 * fits) > total_entries(tables, order, 16)
+
+
+def test_the_beliefs_are_the_bounds_gradient():
+    from pgm.infer.wmb import _backward, _beliefs, _received, _with, forward_messages
+
+    tables, order, _ = _case(14)
+    got = wmb(tables, order, ibound=1, max_iter=2)
+    nodes, buckets = list(got.nodes), got.buckets
+    roots = [j for j, n in enumerate(nodes) if not n.sep]
+
+    def bound(ns):
+        messages = forward_messages(ns, buckets)
+        return sum(float(messages[j]) for j in roots)
+
+    messages = forward_messages(nodes, buckets)
+    beta = _backward(nodes, buckets, messages)
+    eps = 1e-6
+    for j, node in enumerate(nodes):
+        belief = np.exp(_beliefs(nodes, j, _received(nodes, j, messages), messages[j], beta))
+        assert belief.sum() == pytest.approx(1.0, abs=1e-9)
+        for k in range(0, node.theta.size, max(1, node.theta.size // 4)):
+            bumped = node.theta.copy().ravel()
+            bumped[k] += eps
+            changed = list(nodes)
+            changed[j] = _with(node, theta=bumped.reshape(node.theta.shape))
+            slope = (bound(changed) - bound(nodes)) / eps
+            assert slope == pytest.approx(belief.ravel()[k], abs=1e-5)
