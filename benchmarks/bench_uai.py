@@ -9,8 +9,9 @@ seconds after its imports (default 20: the UAI short limit) and held to
 ``--max-memory-gb`` of address space (default 8). The child reads the model, answers the task with
 ``pgm.infer.uai_task.solve`` (``--method exact``, the default: exact contraction within
 ``--memory-budget``, default 8 GB; ``--method auto``: exact when the tree's estimated
-cost fits, else IJGP for MAR/PR with the mini-bucket bound for PR and the MAP search
-(with its dual bound and gap) for MAP, see ``pgm.infer.auto_rule``; ``--method search``:
+cost fits, else IJGP for MAR, importance sampling with the tightened mini-bucket (its
+upper bound and a lower bound) for PR and the MAP search (with its dual bound and gap)
+for MAP, see ``pgm.infer.auto_rule``; ``--method search``:
 MAP by the approximate search alone, no exact try), and compares the answer with the
 reference:
 
