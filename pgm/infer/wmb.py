@@ -137,6 +137,30 @@ def _partition(items, sizes, ibound, max_entries):
     return [members for _, members in groups]
 
 
+class _Buckets:
+    """Items ``(axes, payload)`` filed under the first of their variables in ``order``:
+    the bucket that a scan of the live items at each variable would give them to, in
+    the same sequence (tables in index order, then messages as they are made), without
+    the scan (quadratic: 10^8 membership tests on relational_4's 10,200 variables)."""
+
+    def __init__(self, order, items) -> None:
+        self.position = {v: i for i, v in enumerate(order)}
+        self.filed: dict[int, list] = {}
+        self.unplaced: list = []
+        for item in items:
+            self.add(item)
+
+    def add(self, item) -> None:
+        first = min((a for a in item[0] if a in self.position), key=self.position.get, default=None)
+        if first is None:
+            self.unplaced.append(item)
+        else:
+            self.filed.setdefault(first, []).append(item)
+
+    def take(self, v: int) -> list:
+        return self.filed.pop(v, [])
+
+
 def _build(tables: LogTables, order, ibound, max_entries):
     sizes = tables.sizes
     constant = 0.0
@@ -146,11 +170,11 @@ def _build(tables: LogTables, order, ibound, max_entries):
             live.append((axes, ("table", i)))
         else:
             constant += float(t)
+    placed = _Buckets(order, live)
     nodes: list[MiniBucket] = []
     buckets: list[tuple[int, ...]] = []
     for v in order:
-        bucket = [item for item in live if v in item[0]]
-        live = [item for item in live if v not in item[0]]
+        bucket = placed.take(v)
         if not bucket:
             constant += math.log(sizes[v])
             buckets.append(())
@@ -169,13 +193,13 @@ def _build(tables: LogTables, order, ibound, max_entries):
             ids.append(len(nodes))
             nodes.append(MiniBucket(v, axes, sep, theta, 1.0, tuple(children)))
             if sep:
-                live.append((sep, ("node", ids[-1])))
+                placed.add((sep, ("node", ids[-1])))
         weight = 1.0 / len(ids)
         for j in ids:
             nodes[j] = _with(nodes[j], weight=weight)
         buckets.append(tuple(ids))
-    if live:
-        missing = sorted(set().union(*(a for a, _ in live)))
+    if placed.unplaced:
+        missing = sorted(set().union(*(a for a, _ in placed.unplaced)))
         raise SpecError(f"wmb: order must hold every variable of the tables; missing {missing[:5]}")
     return nodes, tuple(buckets), constant
 
@@ -183,17 +207,16 @@ def _build(tables: LogTables, order, ibound, max_entries):
 def total_entries(tables: LogTables, order, max_entries: int, ibound: int | None = None) -> int:
     """Entries of all mini-buckets at ``max_entries`` (from the scopes: no table built)."""
     sizes = tables.sizes
-    live = [a for a in tables.axes if a]
+    placed = _Buckets(order, [(a, None) for a in tables.axes if a])
     total = 0
     for v in order:
-        bucket = [(a, None) for a in live if v in a]
-        live = [a for a in live if v not in a]
+        bucket = placed.take(v)
         for members in _partition(bucket, sizes, ibound, max_entries) if bucket else ():
             axes = set().union(*(a for a, _ in members))
             total += math.prod(sizes[a] for a in axes)
             sep = tuple(sorted(axes - {v}))
             if sep:
-                live.append(sep)
+                placed.add((sep, None))
     return total
 
 
