@@ -114,8 +114,11 @@ def run_uai_query(
     if seen:
         out["evidence"] = seen
     out.update({"method": answer.method, "exact": answer.exact, "elapsed_ms": elapsed_ms})
-    if "upper_bound" in answer.stats:  # the weighted mini-bucket bound on log Z (nats)
+    if "upper_bound" in answer.stats:  # a guaranteed bound: on log Z (nats) or the MAP value
         out["upper_bound"] = float(answer.stats["upper_bound"])
+    if "lower_bound" in answer.stats:  # PR's sampling: a bound on log Z at a confidence
+        out["lower_bound"] = float(answer.stats["lower_bound"])
+        out["lower_bound_confidence"] = float(answer.stats["confidence"])
     if write_result is not None:
         out["result_file"] = str(write_result)
     if as_json:

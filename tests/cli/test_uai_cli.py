@@ -117,6 +117,9 @@ def test_beyond_the_budget_auto_answers_approximately_and_says_so(cli_main, tmp_
     assert code == 0, err
     answer = json.loads(out)
     assert answer["exact"] is False and answer["method"] != "contract"
-    # the weighted mini-bucket bound is an upper bound on the exact log Z
+    # the weighted mini-bucket bound is an upper bound on the exact log Z; the sampling's
+    # lower bound (95 %) is below it and, here, below the exact value too
     assert answer["upper_bound"] >= exact["log_partition"] - 1e-9
+    assert answer["lower_bound"] <= exact["log_partition"] <= answer["upper_bound"] + 1e-9
+    assert answer["lower_bound_confidence"] == 0.95
     assert (tmp_path / "g.PR").is_file()
