@@ -34,7 +34,7 @@ from pgm.errors import SpecError
 from pgm.orders import adjacency
 from pgm.tables import LogTables
 
-__all__ = ["AnnealResult", "anneal", "check_anneal_options"]
+__all__ = ["AnnealResult", "anneal", "check_anneal_options", "spread"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,15 +141,17 @@ def _local(
     return base[None] + total.reshape(reps, *base.shape)
 
 
-def _scale(tables: LogTables) -> float:
+def spread(tables: LogTables) -> float:
+    """The tables' typical spread (nats): the median over tables of max − min of their
+    finite entries (1 when that is 0 or there is none); temperatures are multiples of it."""
     spreads = []
     for t in tables.tables:
         t = np.asarray(t)
         fin = t[np.isfinite(t)]
         if fin.size > 1:
             spreads.append(float(fin.max() - fin.min()))
-    spread = float(np.median(spreads)) if spreads else 1.0
-    return spread if spread > 0 else 1.0
+    typical = float(np.median(spreads)) if spreads else 1.0
+    return typical if typical > 0 else 1.0
 
 
 def anneal(
@@ -172,7 +174,7 @@ def anneal(
     colour = _colour_vars(tables.axes, n)
     by_colour = _slots(tables, colour, width)
     members = [np.flatnonzero(colour == c) for c in range(len(by_colour))]
-    scale = _scale(tables)
+    scale = spread(tables)
     rng = np.random.default_rng(seed)
     reps = replicas
     hard = any(not np.isfinite(np.asarray(t)).all() for t in tables.tables)
