@@ -1,15 +1,22 @@
-"""Approximate MAP with a bound: the MPLP dual, simulated annealing, tree-block search.
+"""Approximate MAP with a bound: the MPLP dual, annealing, tree-block moves.
 
-``map_search(tables, ...)`` runs three stages on the tables (conditioned on evidence or
+``map_search(tables, ...)`` runs four stages on the tables (conditioned on evidence or
 not) and answers the best assignment any of them found, with an upper bound:
 
 1. :func:`pgm.infer.mplp.mplp`: block coordinate descent on the LP dual, which gives
    the **upper bound** on the MAP value and a decoding per sweep;
-2. :func:`pgm.infer.anneal.anneal`: simulated annealing, several replicas at once;
-3. :func:`pgm.infer.tree_blocks.tree_block_search` from the best of the two: exact
-   re-optimisation of random tree-shaped blocks given the rest (never lowers the score).
+2. :func:`pgm.infer.tempering.tempering`: simulated annealing, compiled single-site
+   heat-bath sweeps, several replicas (cooling from ``T_START`` to ``T_END`` times the
+   tables' typical spread, :func:`pgm.infer.anneal.spread`);
+3. :func:`pgm.infer.tree_blocks.tree_block_anneal` from the best so far: random tree
+   blocks redrawn from their exact joint conditional at a falling temperature
+   (``BLOCK_T_START`` to ``BLOCK_T_END`` times the spread), which moves whole trees of
+   variables where hard constraints pin single ones (linkage);
+4. :func:`pgm.infer.tree_blocks.tree_block_search`: exact re-optimisation of random
+   tree blocks given the rest until ``patience`` moves gain nothing (never lowers the
+   score).
 
-All three search the *floored* tables (:func:`pgm.infer.mplp.floored`: each ``-inf``
+All stages search the *floored* tables (:func:`pgm.infer.mplp.floored`: each ``-inf``
 raised below every feasible total), so that on problems with hard zeros (linkage,
 pedigrees) an infeasible assignment still moves towards fewer zeros — with ``-inf`` all
 infeasible assignments tie and no move helps. Feasible totals are unchanged, so the
@@ -17,16 +24,19 @@ per-run values in ``stats`` are the true ones once feasible. The answer is never
 than the best decoding of any stage, and its ``log_value`` is the true tables' total at
 its assignment (``tables.score``; ``-inf`` if no stage found a feasible one).
 
-Without ``time_limit`` only the caps (``max_iter``, ``sweeps``, ``rounds``,
-``patience``) stop the stages, one run of annealing and search follows the dual, and the
-result is the same for the same ``seed`` on every machine. With ``time_limit`` (seconds;
-the answer then depends on the machine's speed) the dual may use ``DUAL_SHARE`` of it
-and the first annealing ``ANNEAL_SHARE`` (its schedule shortened to fit), the search the
-rest until its patience runs out; while a fifth of the time is left and the bound is not
-met, further runs (annealing from the next seed, half the share, then the search) try
-again, and the best of all is kept. ``stats`` reports every stage: the dual's sweeps and
-whether it stalled, each run's annealing sweeps and values, its moves and why they
-stopped, and ``gap`` = bound − value (0: the MAP is proven).
+Without ``time_limit`` only the caps (``max_iter``, ``sweeps``, ``block_moves``,
+``rounds``, ``patience``) stop the stages, one run of stages 2–4 follows the dual, and
+the result is the same for the same ``seed`` on every machine. With ``time_limit``
+(seconds; the answer then depends on the machine's speed) the dual may use
+``DUAL_SHARE`` of it, the first annealing ``ANNEAL_SHARE`` and the block annealing
+``BLOCK_SHARE`` (both coolings fitted to their share), the greedy search the rest
+until its patience runs out; while a fifth of the time is left and the bound is not
+met, further runs (from the next seed, half the shares) try again, and the best of all
+is kept. The shares and temperatures were fixed on the development problems Grids_26,
+Grids_18, linkage_16 and linkage_21 (docs/pgm.md). ``stats`` reports every stage: the
+dual's sweeps and whether it stalled, each run's annealing sweeps and values, its block
+moves, its greedy moves and why they stopped, and ``gap`` = bound − value (0: the MAP
+is proven).
 """
 
 from __future__ import annotations
@@ -38,19 +48,42 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from pgm.errors import SpecError
 from pgm.graph import FactorGraph
-from pgm.infer.anneal import anneal, check_anneal_options
+from pgm.infer.anneal import spread
 from pgm.infer.loopy_bp import _one_changes, merge_subsumed
 from pgm.infer.mplp import check_mplp_options, floored, mplp
-from pgm.infer.tree_blocks import check_search_options, tree_block_search
+from pgm.infer.tempering import check_tempering_options, flatten, tempering
+from pgm.infer.tree_blocks import check_search_options, tree_block_anneal, tree_block_search
 from pgm.tables import LogTables
 
-__all__ = ["ANNEAL_SHARE", "DUAL_SHARE", "MapSearch", "MapSearchResult", "map_search"]
+__all__ = [
+    "ANNEAL_SHARE",
+    "BLOCK_SHARE",
+    "BLOCK_T_END",
+    "BLOCK_T_START",
+    "DUAL_SHARE",
+    "T_END",
+    "T_START",
+    "MapSearch",
+    "MapSearchResult",
+    "map_search",
+]
 
-DUAL_SHARE = 0.2
+DUAL_SHARE = 0.1
 """Share of ``time_limit`` the dual may use (its bound tightens slowly after that)."""
-ANNEAL_SHARE = 0.55
+ANNEAL_SHARE = 0.6
 """Share of ``time_limit`` for the annealing; the tree-block search gets the rest."""
+T_START = 1.5
+"""The annealing's first temperature, times the tables' typical spread (nats)."""
+T_END = 0.1
+"""Its last temperature, times the same spread (fixed on Grids_26 and Grids_18)."""
+BLOCK_SHARE = 0.1
+"""Share of ``time_limit`` for the tree-block annealing after the single-site one."""
+BLOCK_T_START = 3.0
+"""The tree-block annealing's first temperature, times the spread (linkage_16, 21)."""
+BLOCK_T_END = 0.1
+"""Its last temperature, times the spread."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,15 +117,16 @@ def map_search(
     tables: LogTables,
     *,
     max_iter: int = 300,
-    sweeps: int = 1500,
-    replicas: int = 8,
+    sweeps: int = 20000,
+    replicas: int = 4,
+    block_moves: int = 300,
     rounds: int = 200,
     patience: int = 20,
     seed: int = 0,
     time_limit: float | None = None,
 ) -> MapSearchResult:
     """The three stages of the module doc on ``tables``; the best assignment and the bound."""
-    _check(max_iter, sweeps, replicas, rounds, patience, seed, time_limit)
+    _check(max_iter, sweeps, replicas, block_moves, rounds, patience, seed, time_limit)
     t0 = time.perf_counter()
     # every stage searches the floored tables: a hard zero costs more than any feasible
     # difference, so an infeasible assignment moves towards fewer zeros (with -inf all
@@ -103,6 +137,10 @@ def map_search(
     x = dual.assignment
     value = float(work.score(x[None])[0])
     merged = merge_subsumed(work) if sweeps else work
+    flat = flatten(merged) if sweeps else None
+    # the temperatures follow the true tables' spread: a floored zero's depth would
+    # make every temperature so hot that the cooling is all noise (linkage)
+    scale = spread(tables)
     runs: list[dict[str, Any]] = []
     while True:
         r0 = time.perf_counter()
@@ -110,12 +148,17 @@ def map_search(
         start, start_value = x, value
         if sweeps:
             share = ANNEAL_SHARE if not runs else ANNEAL_SHARE * 0.5
-            annealed = anneal(
+            annealed = tempering(
                 merged,
                 sweeps=sweeps,
                 replicas=replicas,
+                t_min=T_END,
+                t_max=T_START,
+                exchange=False,
                 seed=run["seed"],
                 time_limit=_share(time_limit, share, t0),
+                scale=scale,
+                flat=flat,
             )
             # scored on unmerged tables (the annealing ran on merged ones: other rounding)
             hot = float(work.score(annealed.assignment[None])[0])
@@ -126,6 +169,20 @@ def map_search(
             )
             if hot > start_value or not runs:  # a fresh start even when it is lower
                 start, start_value = annealed.assignment, hot
+        if block_moves:
+            share = BLOCK_SHARE if len(runs) < 1 else BLOCK_SHARE * 0.5
+            blocks = tree_block_anneal(
+                work,
+                start,
+                rounds=block_moves,
+                t_start=BLOCK_T_START * scale,
+                t_end=BLOCK_T_END * scale,
+                seed=run["seed"],
+                time_limit=_share(time_limit, share, t0),
+            )
+            run.update(block_moves=blocks.rounds, block_best=blocks.log_value)
+            if blocks.log_value > start_value:
+                start, start_value = blocks.assignment, blocks.log_value
         left = None if time_limit is None else max(1e-3, time_limit - (time.perf_counter() - t0))
         search = tree_block_search(
             work, start, rounds=rounds, patience=patience, seed=run["seed"], time_limit=left
@@ -166,9 +223,13 @@ def map_search(
     return MapSearchResult(x, value, float(upper), float(stats["gap"]), stats)
 
 
-def _check(max_iter, sweeps, replicas, rounds, patience, seed, time_limit) -> None:
+def _check(max_iter, sweeps, replicas, block_moves, rounds, patience, seed, time_limit) -> None:
     check_mplp_options(max_iter, 0.0, time_limit, "map_search")
-    check_anneal_options(sweeps, replicas, 1.0, 1.0, "map_search")
+    if isinstance(block_moves, bool) or not isinstance(block_moves, int) or block_moves < 0:
+        raise SpecError(
+            f"map_search: block_moves must be a non-negative integer, got {block_moves!r}"
+        )
+    check_tempering_options(sweeps, replicas, 1.0, 1.0, "map_search")
     check_search_options(rounds, patience, seed, "map_search")
 
 
@@ -179,8 +240,9 @@ class MapSearch:
     | option     | default | meaning                                                  |
     |------------|---------|----------------------------------------------------------|
     | max_iter   | 300     | dual sweeps at most                                      |
-    | sweeps     | 1500    | annealing sweeps (0: no annealing)                       |
-    | replicas   | 8       | annealing replicas run at once                           |
+    | sweeps     | 20000   | annealing sweeps (0: no annealing)                       |
+    | replicas   | 4       | annealing replicas run at once                           |
+    | block_moves| 300     | tree-block annealing moves (0: none)                     |
     | rounds     | 200     | tree-block moves at most                                 |
     | patience   | 20      | moves in a row without improvement before stopping       |
     | seed       | 0       | seeds the annealing and the blocks                       |
@@ -193,8 +255,9 @@ class MapSearch:
 
     name: ClassVar[str] = "search"
     max_iter: int = 300
-    sweeps: int = 1500
-    replicas: int = 8
+    sweeps: int = 20000
+    replicas: int = 4
+    block_moves: int = 300
     rounds: int = 200
     patience: int = 20
     seed: int = 0
@@ -205,6 +268,7 @@ class MapSearch:
             self.max_iter,
             self.sweeps,
             self.replicas,
+            self.block_moves,
             self.rounds,
             self.patience,
             self.seed,
@@ -220,6 +284,7 @@ class MapSearch:
             max_iter=self.max_iter,
             sweeps=self.sweeps,
             replicas=self.replicas,
+            block_moves=self.block_moves,
             rounds=self.rounds,
             patience=self.patience,
             seed=self.seed,

@@ -28,7 +28,16 @@ from pgm.errors import SpecError
 from pgm.infer.loopy_bp import merge_subsumed
 from pgm.tables import LogTables
 
-__all__ = ["SearchResult", "check_search_options", "tree_block_search"]
+__all__ = [
+    "FIT_MOVES",
+    "SearchResult",
+    "check_search_options",
+    "tree_block_anneal",
+    "tree_block_search",
+]
+
+FIT_MOVES = 5
+"""With a time limit, the block moves timed before the cooling is fitted to it."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,8 +108,12 @@ def _optimise(
     sizes: tuple[int, ...],
     in_s: np.ndarray,
     x: np.ndarray,
+    temp: float = 0.0,
+    rng: np.random.Generator | None = None,
 ) -> np.ndarray:
-    """``x`` with the block's variables set to their best values given the rest."""
+    """``x`` with the block's variables set to their best values given the rest, or at
+    ``temp`` > 0 (nats) drawn from their joint conditional ``∝ exp(θ / temp)`` (the
+    same dynamic programming with log-sum-exp for max, sampled roots to leaves)."""
     block = np.flatnonzero(in_s).tolist()
     h = {v: np.zeros(sizes[v]) for v in block}
     local: dict[int, tuple[tuple[int, ...], np.ndarray]] = {}  # factor -> members, table
@@ -146,18 +159,48 @@ def _optimise(
                 total = total + h[c].reshape(shape)
         jp = members.index(p)
         drop = tuple(k for k in range(r) if k != jp)
-        h[p] = h[p] + total.max(axis=drop)
+        if temp > 0.0:
+            top = total.max(axis=drop, keepdims=True)
+            up = np.log(np.exp((total - top) / temp).sum(axis=drop)) * temp
+            h[p] = h[p] + up + top.reshape(-1)
+        else:
+            h[p] = h[p] + total.max(axis=drop)
         kept.append((f, jp, total))
     out = x.copy()
     for r in roots:
-        out[r] = int(np.argmax(h[r]))
+        out[r] = _pick(h[r], temp, rng)
     for f, jp, total in reversed(kept):  # roots first
         members = local[f][0]
         sub = np.take(total, out[members[jp]], axis=jp)
         kids = [c for c in members if c != members[jp]]
-        for c, i in zip(kids, np.unravel_index(int(np.argmax(sub)), sub.shape)):
+        for c, i in zip(kids, np.unravel_index(_pick(sub.ravel(), temp, rng), sub.shape)):
             out[c] = int(i)
     return out
+
+
+def _pick(values: np.ndarray, temp: float, rng: np.random.Generator | None) -> int:
+    """The argmax of ``values`` (ties: the first), or at ``temp`` > 0 a draw from
+    ``softmax(values / temp)``."""
+    if temp <= 0.0:
+        return int(np.argmax(values))
+    w = np.exp((values - values.max()) / temp)
+    return int(
+        np.searchsorted(np.cumsum(w), rng.random() * w.sum(), side="right").clip(0, values.size - 1)
+    )
+
+
+def _prepare(tables: LogTables):
+    """Merged tables as float arrays, each variable's factors, the free variables."""
+    work = merge_subsumed(tables)
+    sizes = work.sizes
+    axes = list(work.axes)
+    tabs = [np.asarray(t, dtype=np.float64) for t in work.tables]
+    var_factors: list[list[int]] = [[] for _ in range(len(sizes))]
+    for f, a in enumerate(axes):
+        for v in a:
+            var_factors[v].append(f)
+    free = np.array([v for v in range(len(sizes)) if sizes[v] > 1], dtype=np.intp)
+    return sizes, axes, tabs, var_factors, free
 
 
 def tree_block_search(
@@ -172,16 +215,8 @@ def tree_block_search(
     """Improve ``x0`` by tree-block moves (module doc); never returns a worse value."""
     check_search_options(rounds, patience, seed, "tree_block_search")
     t0 = time.perf_counter()
-    work = merge_subsumed(tables)
-    sizes = work.sizes
+    sizes, axes, tabs, var_factors, free = _prepare(tables)
     n = len(sizes)
-    axes = list(work.axes)
-    tabs = [np.asarray(t, dtype=np.float64) for t in work.tables]
-    var_factors: list[list[int]] = [[] for _ in range(n)]
-    for f, a in enumerate(axes):
-        for v in a:
-            var_factors[v].append(f)
-    free = np.array([v for v in range(n) if sizes[v] > 1], dtype=np.intp)
     x = np.array(x0, dtype=np.intp)
     best = float(tables.score(x[None])[0])
     if not free.size:
@@ -210,4 +245,62 @@ def tree_block_search(
             break
     return SearchResult(
         x, best, k, stopped, tuple(history), float(np.mean(shares)) if shares else 0.0
+    )
+
+
+def tree_block_anneal(
+    tables: LogTables,
+    x0: np.ndarray,
+    *,
+    rounds: int = 1000,
+    t_start: float = 1.0,
+    t_end: float = 0.05,
+    seed: int = 0,
+    time_limit: float | None = None,
+) -> SearchResult:
+    """Tree-block Gibbs moves at a falling temperature (nats, geometric from ``t_start``
+    to ``t_end`` over ``rounds`` moves): each move redraws a random tree block from its
+    exact joint conditional given the rest (:func:`_optimise` at ``temp`` > 0), so whole
+    trees of variables change at once — on tables with hard constraints (floored zeros)
+    a single-variable move is mostly pinned, a block's joint draw is not. Returns the
+    best state visited (``stopped``: ``"rounds"`` or ``"time"``). With ``time_limit``
+    the first moves are timed and the cooling is fitted to it, still ending at
+    ``t_end``; the answer then depends on the machine's speed."""
+    check_search_options(rounds, 1, seed, "tree_block_anneal")
+    for name, value in (("t_start", t_start), ("t_end", t_end)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise SpecError(f"tree_block_anneal: {name} must be a positive number, got {value!r}")
+    t0 = time.perf_counter()
+    sizes, axes, tabs, var_factors, free = _prepare(tables)
+    n = len(sizes)
+    x = np.array(x0, dtype=np.intp)
+    best_x, best = x, float(tables.score(x[None])[0])
+    if not free.size or not rounds:
+        return SearchResult(x, best, 0, "trivial" if not free.size else "rounds", (), 0.0)
+    rng = np.random.default_rng(seed)
+    temps = np.geomspace(t_start, t_end, rounds)
+    history: list[float] = []
+    shares: list[float] = []
+    stopped, k, planned = "rounds", 0, rounds
+    while k < planned:
+        in_s = _grow(free, var_factors, n, len(axes), rng)
+        shares.append(float(in_s.sum()) / free.size)
+        x = _optimise(axes, tabs, var_factors, sizes, in_s, x, float(temps[k]), rng)
+        k += 1
+        value = float(tables.score(x[None])[0])
+        if value > best:
+            best_x, best = x, value
+        history.append(best)
+        if time_limit is None:
+            continue
+        spent = time.perf_counter() - t0
+        if spent > time_limit:
+            stopped = "time"
+            break
+        if k == FIT_MOVES and k < planned:  # fit the cooling in the time left
+            fit = k + max(1, int(0.95 * (time_limit - spent) * k / spent) - k)
+            planned = min(planned, max(fit, k + 1))
+            temps = np.concatenate([temps[:k], np.geomspace(temps[k], t_end, planned - k)])
+    return SearchResult(
+        best_x, best, k, stopped, tuple(history), float(np.mean(shares)) if shares else 0.0
     )

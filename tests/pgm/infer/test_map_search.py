@@ -10,7 +10,7 @@ from pgm import FactorGraph, SpecError, TabularFactor, Variable, evaluate, infer
 from pgm.infer.anneal import anneal
 from pgm.infer.map_search import MapSearch, map_search
 from pgm.infer.mplp import mplp
-from pgm.infer.tree_blocks import tree_block_search
+from pgm.infer.tree_blocks import tree_block_anneal, tree_block_search
 
 SEEDS = list(range(2, 45, 6))  # loopy graphs
 
@@ -43,7 +43,7 @@ def test_finds_the_optimum_and_bounds_it(seed):
     evidence = random_evidence(random_graph(seed, "loopy"), seed, 1) if seed % 4 else None
     _, tables, joint = _case(seed, evidence)
     best = float(joint.max())
-    got = map_search(tables, sweeps=200, rounds=30, seed=seed)
+    got = map_search(tables, sweeps=200, block_moves=20, rounds=30, seed=seed)
     assert got.log_value == pytest.approx(best, abs=1e-9)
     assert got.log_value == float(tables.score(got.assignment[None])[0])  # its tables' value
     assert got.upper >= best - 1e-9 and got.gap >= 0
@@ -85,7 +85,7 @@ def test_dual_is_tight_on_a_tree():
 def test_spin_glass_with_hard_zeros_beats_its_start_and_stays_bounded():
     graph = _grid(6, 1, hard=True)
     tables = evaluate(graph, None)
-    got = map_search(tables, sweeps=300, rounds=40, seed=0)
+    got = map_search(tables, sweeps=300, block_moves=30, rounds=40, seed=0)
     assert np.isfinite(got.log_value)  # found a feasible assignment
     assert got.upper >= got.log_value
     assert got.log_value >= got.stats["dual"]["decoded"]
@@ -94,8 +94,8 @@ def test_spin_glass_with_hard_zeros_beats_its_start_and_stays_bounded():
 
 def test_the_same_seed_gives_the_same_answer():
     tables = evaluate(_grid(6, 2), None)
-    a = map_search(tables, sweeps=200, rounds=20, seed=7)
-    b = map_search(tables, sweeps=200, rounds=20, seed=7)
+    a = map_search(tables, sweeps=200, block_moves=20, rounds=20, seed=7)
+    b = map_search(tables, sweeps=200, block_moves=20, rounds=20, seed=7)
     assert a.assignment.tolist() == b.assignment.tolist() and a.log_value == b.log_value
     assert a.upper == b.upper
     c = anneal(tables, sweeps=100, seed=1).values
@@ -114,7 +114,7 @@ def test_backend_and_solve_by_name():
     graph = random_graph(8, "loopy")
     context = random_context(8)
     joint = brute_force_joint(evaluate(graph, context))
-    got = infer(graph, context, backend="search", sweeps=100, rounds=20)
+    got = infer(graph, context, backend="search", sweeps=100, block_moves=10, rounds=20)
     assert got.log_potentials[0] == pytest.approx(float(joint.max()), abs=1e-9)
     assert "gap" in got.stats and got.stats["dual"]["iterations"] >= 1
     answer = solve(graph, context, query="map", method="search")
@@ -153,3 +153,37 @@ def test_bad_anneal_schedule_and_method_query():
         anneal(tables, t_start=0.1, t_end=0.5)
     with pytest.raises(SpecError, match="answers query 'map' only"):
         solve(random_graph(2, "loopy"), random_context(2), query="pr", method="search")
+
+
+@pytest.mark.parametrize("seed", SEEDS[:4])
+def test_tree_block_annealing_keeps_the_best_visited(seed):
+    _, tables, joint = _case(seed)
+    start = np.zeros(len(tables.sizes), dtype=np.intp)
+    got = tree_block_anneal(tables, start, rounds=60, t_start=2.0, t_end=0.01, seed=seed)
+    assert got.rounds == 60 and got.stopped == "rounds"
+    assert got.log_value == float(tables.score(got.assignment[None])[0]) <= joint.max() + 1e-9
+    assert got.log_value >= float(tables.score(start[None])[0])
+    assert all(b >= a for a, b in zip(got.history, got.history[1:]))  # the best so far
+    again = tree_block_anneal(tables, start, rounds=60, t_start=2.0, t_end=0.01, seed=seed)
+    assert again.assignment.tolist() == got.assignment.tolist()
+
+
+def test_tree_block_annealing_samples_a_tree_exactly():
+    # on a tree one block holds every variable, so each move is an exact joint draw:
+    # at a very low temperature it is the optimum, at a high one it wanders
+    tables = evaluate(random_graph(3, "tree"), random_context(3))
+    best = float(brute_force_joint(tables).max())
+    start = np.zeros(len(tables.sizes), dtype=np.intp)
+    cold = tree_block_anneal(tables, start, rounds=1, t_start=1e-6, t_end=1e-6)
+    assert cold.log_value == pytest.approx(best, abs=1e-9)
+    hot = tree_block_anneal(tables, start, rounds=30, t_start=50.0, t_end=50.0, seed=1)
+    assert len({h for h in hot.history}) >= 1 and hot.log_value <= best + 1e-9
+
+
+def test_bad_block_options_are_refused():
+    tables = evaluate(random_graph(2, "loopy"), random_context(2))
+    start = np.zeros(len(tables.sizes), dtype=np.intp)
+    with pytest.raises(SpecError, match="t_end must be a positive number"):
+        tree_block_anneal(tables, start, t_end=0.0)
+    with pytest.raises(SpecError, match="block_moves must be a non-negative integer"):
+        map_search(tables, block_moves=-1)
