@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 FIT_SWEEPS = 5
-"""With a time limit, the sweeps timed before the annealing's cooling is fitted to it."""
+"""With a time limit, the sweeps run after the first before the cooling is refitted."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -307,8 +307,11 @@ def tempering(
     taken = np.zeros_like(tried)
     done, planned = 0, sweeps
     # with a time limit: one sweep (which compiles the kernel on a cold cache), then
-    # FIT_SWEEPS timed ones, then chunks of about a tenth of a second
+    # FIT_SWEEPS, then chunks of about a tenth of a second; after each, the cooling is
+    # refitted to the time left at the wall-clock rate since the first sweep, so a
+    # machine that slows down or speeds up still gets a whole schedule ending at t_min
     chunk = 1 if time_limit is not None else max(sweeps, 1)
+    r0 = t0
     while done < planned:
         step = min(chunk, planned - done)
         if exchange:
@@ -317,28 +320,26 @@ def tempering(
             at = np.arange(done, done + step) - anchor
             share = at / max(planned - 1 - anchor, 1)
             schedule = np.exp(log_t + (np.log(t_min) - log_t) * np.minimum(share, 1.0))
-        c0 = time.perf_counter()
         _sweeps(x, energy, ladder, slot, schedule, exchange, parts, state,
                 best_x, best_e, tried, taken)  # fmt: skip
         done += step
         if time_limit is None:
             continue
-        spent = time.perf_counter() - t0
-        if spent > time_limit:
+        now = time.perf_counter()
+        if now - t0 > time_limit:
             break
         if done == 1:
-            chunk = FIT_SWEEPS
+            r0, chunk = now, FIT_SWEEPS
             continue
-        per = (time.perf_counter() - c0) / step
-        if not exchange and done == 1 + FIT_SWEEPS and done < planned:
-            # fit the cooling in the time: from here to t_min over the sweeps that fit
-            fit = done + max(1, int(0.95 * (time_limit - spent) / per))
-            if fit < planned:
-                share = (done - anchor) / max(planned - 1 - anchor, 1)
-                log_t = log_t + (np.log(t_min) - log_t) * share
-                anchor, planned = done, fit
-        # chunks of about a tenth of a second: the time check then costs nothing
+        per = (now - r0) / (done - 1)
         chunk = max(1, min(int(0.1 / max(per, 1e-9)), 1000))
+        if exchange:
+            continue
+        fit = min(sweeps, max(done + 1, done + int(0.95 * (time_limit - (now - t0)) / per)))
+        if fit != planned:  # re-anchor the cooling at the current temperature
+            share = (done - anchor) / max(planned - 1 - anchor, 1)
+            log_t = log_t + (np.log(t_min) - log_t) * min(share, 1.0)
+            anchor, planned = done, fit
     values = tables.score(x)
     polished = best_x[None, :].copy()
     _polish(polished, parts, state, 1000)

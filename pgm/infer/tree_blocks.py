@@ -37,7 +37,8 @@ __all__ = [
 ]
 
 FIT_MOVES = 5
-"""With a time limit, the block moves timed before the cooling is fitted to it."""
+"""With a time limit, the block moves run before the cooling is refitted (then after
+every move, to the time left at the rate so far)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,10 +298,11 @@ def tree_block_anneal(
         if spent > time_limit:
             stopped = "time"
             break
-        if k == FIT_MOVES and k < planned:  # fit the cooling in the time left
-            fit = k + max(1, int(0.95 * (time_limit - spent) * k / spent) - k)
-            planned = min(planned, max(fit, k + 1))
-            temps = np.concatenate([temps[:k], np.geomspace(temps[k], t_end, planned - k)])
+        if k >= FIT_MOVES:  # refit the cooling to the time left at the rate so far
+            fit = min(rounds, max(k + 1, k + int(0.95 * (time_limit - spent) * k / spent)))
+            if fit != planned:
+                temps = np.concatenate([temps[:k], np.geomspace(temps[k - 1], t_end, fit - k)])
+                planned = fit
     return SearchResult(
         best_x, best, k, stopped, tuple(history), float(np.mean(shares)) if shares else 0.0
     )
