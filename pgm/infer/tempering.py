@@ -14,18 +14,19 @@ variable to its best value given the rest) until nothing changes.
 
 Why compiled: a sweep visits every variable of every replica, and per visit it sums the
 slices of the variable's tables at the other variables' values — a handful of
-multiply-adds. In numpy that is a fancy-index call per table shape and colour (the
-:mod:`pgm.infer.anneal` design: ~1.5 µs per variable visit at best); here one
-``numba`` kernel loops over a flat layout of the tables (the factors' scopes, strides
-and entries in three arrays, each variable's factors in CSR form) at tens of
-nanoseconds per visit, so the same seconds buy some 30–50× more sweeps. Tables of any
-arity and domain size work; a sweep is sequential (Gibbs in variable order), so no
-colouring is needed.
+multiply-adds. One ``numba`` kernel loops over a flat layout of the tables (per
+variable its incidence rows: a table's offset, the variable's stride, the other
+members and their strides), so tables of any arity and domain size work and a sweep
+is sequential (Gibbs in variable order: no colouring needed). Measured on Grids_18
+(``benchmarks/bench_map_anneal.py``, process CPU time): 83–84 ns per variable visit
+against 150–201 ns for the numpy colour-class sweeps of :mod:`pgm.infer.anneal` —
+1.8–2.4× more sweeps per second, not more.
 
 Randomness comes from a xorshift64* generator inside the kernel whose 64-bit state is
 drawn from ``numpy.random.default_rng(seed)``: the same seed and sweep count give the
-same answer on every machine; with ``time_limit`` the sweeps run in chunks until the
-limit, and the answer then depends on the machine's speed.
+same answer (tested); with ``time_limit`` the sweeps run in chunks of about 0.1 s until
+the limit, the annealing's cooling refitted after each to end at ``t_min`` in time, and
+the answer then depends on the machine's speed.
 """
 
 from __future__ import annotations
@@ -195,10 +196,10 @@ def _visit(x, r, v, temp, sizes, vptr, itoff, istride, optr, ovar, ostride, tab,
 
 @njit(cache=True)
 def _sweeps(x, energy, ladder, slot, schedule, exchange, f, state, best_x, best_e, tried, taken):
-    sizes, vptr, itoff, istride, optr, ovar, ostride, tab = f
     """Run ``len(schedule)`` sweeps: the chain at ladder position k is replica
     ``slot[k]`` at temperature ``ladder[k] * schedule[s]``; then neighbouring pairs
     (even pairs on even sweeps, odd on odd) may exchange. Tracks the best state."""
+    sizes, vptr, itoff, istride, optr, ovar, ostride, tab = f
     n = x.shape[1]
     loc = np.zeros(2 * max(1, sizes.max()))
     k_count = ladder.shape[0]
