@@ -170,14 +170,14 @@ def test_tree_block_annealing_keeps_the_best_visited(seed):
 
 def test_tree_block_annealing_samples_a_tree_exactly():
     # on a tree one block holds every variable, so each move is an exact joint draw:
-    # at a very low temperature it is the optimum, at a high one it wanders
+    # at a very low temperature it is the optimum
     tables = evaluate(random_graph(3, "tree"), random_context(3))
     best = float(brute_force_joint(tables).max())
     start = np.zeros(len(tables.sizes), dtype=np.intp)
     cold = tree_block_anneal(tables, start, rounds=1, t_start=1e-6, t_end=1e-6)
     assert cold.log_value == pytest.approx(best, abs=1e-9)
     hot = tree_block_anneal(tables, start, rounds=30, t_start=50.0, t_end=50.0, seed=1)
-    assert len({h for h in hot.history}) >= 1 and hot.log_value <= best + 1e-9
+    assert hot.log_value <= best + 1e-9 and hot.rounds == 30  # hot draws: no move refused
 
 
 def test_bad_block_options_are_refused():
