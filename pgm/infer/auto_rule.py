@@ -9,8 +9,9 @@ bounded time even where every tree is expensive). Exact inference is chosen when
   memory budget, and
 - its estimated time, ``passes × estimated_seconds(tree)``, is at most
   :data:`EXACT_SECONDS`: ``passes`` is 3 for marginals (forward, backward and the
-  environments) and MAP (kept as conservative as marginals), 1 for log Z (the forward
-  pass alone).
+  environments), 1 for log Z (the forward pass alone), and for MAP 3 ×
+  :data:`MAX_PLUS_PRICE` (its steps are broadcast maxima, not the BLAS products the
+  price is calibrated on).
 
 Every quantity is a price computed from the scopes and the module constants of
 :mod:`~pgm.infer.contraction_plan`, not a clock, so the choice is the same on every
@@ -29,7 +30,7 @@ from pgm.infer.contraction_plan import ContractionPlan, estimated_seconds
 from pgm.infer.tensor_network import contraction_bytes, plan_of_tables
 from pgm.tables import LogTables
 
-__all__ = ["EXACT_SECONDS", "PASSES", "SEARCH_SECONDS", "Decision", "decide"]
+__all__ = ["EXACT_SECONDS", "MAX_PLUS_PRICE", "PASSES", "SEARCH_SECONDS", "Decision", "decide"]
 
 EXACT_SECONDS = 6.0
 """Most estimated contraction seconds (passes × the tree's forward-pass price) that
@@ -38,7 +39,15 @@ EXACT_SECONDS = 6.0
 with little load); 6 leaves room for the 20 s limit, reading and a loaded machine."""
 SEARCH_SECONDS = 1.0
 """Most estimated seconds of tree search ``auto`` spends before deciding."""
-PASSES = {"MAR": 3, "MAP": 3, "PR": 1}
+MAX_PLUS_PRICE = 15
+"""How many times dearer a max-plus (MAP) contraction step is than the sum-product step
+the tree's price assumes: numpy has no max-times matrix product, so each step is a
+broadcast sum and a maximum over a full intermediate. Fixed on the committed MAP
+development subset (``tests/data/uai2014/MAP``) before the MAP set was evaluated: with
+3 passes, exact MAP took 14.1× its estimate on Promedas_69 (2.2 s → 31.9 CPU s) and 11.9×
+on ProteinFolding_11 (2.6 → 31.0 s), while the same trees' marginals took 0.65× and
+0.60× (small problems: MAP 0.6–2.4×); 15 covers the largest."""
+PASSES = {"MAR": 3, "MAP": 3 * MAX_PLUS_PRICE, "PR": 1}
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pgm import FactorGraph, SpecError, TabularFactor, Variable
-from pgm.infer.auto_rule import EXACT_SECONDS, PASSES, decide
+from pgm.infer.auto_rule import EXACT_SECONDS, MAX_PLUS_PRICE, PASSES, decide
 from pgm.infer.contraction_plan import estimated_seconds
 from pgm.infer.ijgp import IJGPConvergenceWarning
 from pgm.infer.uai_task import solve
@@ -61,6 +61,10 @@ def test_the_rule_prices_the_tree_before_contracting():
     assert not small.exact and "> the budget" in small.reason
     assert decide(GRID, tables, "PR", 8_000_000_000).estimated_s == pytest.approx(
         decision.estimated_s / 3
+    )
+    # max-plus steps are priced MAX_PLUS_PRICE times a sum-product step's
+    assert decide(GRID, tables, "MAP", 8_000_000_000).estimated_s == pytest.approx(
+        decision.estimated_s * MAX_PLUS_PRICE
     )
 
 
