@@ -12,9 +12,11 @@ memory it needs is checked against the budget before anything is allocated.
 | :func:`log_z_of_tables` | log Z                                 | its forward pass alone |
 | :func:`map_of_tables`   | the MAP value and one assignment      | ``contract_map``       |
 
-BLAS runs single-threaded inside these calls (``threadpoolctl``): on a shared machine a
-multi-threaded BLAS on small matrices was up to 80× slower in our measurements, and one
-thread makes the sums' rounding the same on every machine.
+The kernels run inside :func:`~pgm.infer.kernel_scope.kernel_scope`: BLAS
+single-threaded (on a shared machine a multi-threaded BLAS on small matrices was up to
+80× slower in our measurements, and one thread makes the sums' rounding the same on
+every machine) and new arrays on ordinary pages, not transparent huge pages (whose
+faults cost up to 10× the contraction's own work on the development machine).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pgm.graph import FactorGraph
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
 from pgm.infer.contraction_plan import ContractionPlan, plan_contraction
+from pgm.infer.kernel_scope import kernel_scope
 from pgm.tables import LogTables
 
 __all__ = [
@@ -118,12 +121,6 @@ def _check(who: str, plan: ContractionPlan, budget: int, marginals: bool) -> int
     return need
 
 
-def _single_thread():
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def contract_tables(
     graph: FactorGraph | None,
     tables: LogTables,
@@ -136,7 +133,7 @@ def contract_tables(
     need = _check("marginals", plan, memory_budget, True)
     t1 = time.perf_counter()
     leaves, arrays, constant = _network(tables)
-    with _single_thread():
+    with kernel_scope():
         result = contract_marginals(plan, arrays)
     observed = tables.observed_set
     probs: list[np.ndarray | None] = []
@@ -164,7 +161,7 @@ def log_z_of_tables(
     need = _check("log_partition", plan, memory_budget, False)
     t1 = time.perf_counter()
     _, arrays, constant = _network(tables)
-    with _single_thread():
+    with kernel_scope():
         result = contract_log_z(plan, arrays)
     return result.log_z + constant, _stats(plan, need, t0, t1, result)
 
@@ -182,7 +179,8 @@ def map_of_tables(
     need = _check("map", plan, memory_budget, False)
     t1 = time.perf_counter()
     _, arrays, constant = _network(tables)
-    result = contract_map(plan, arrays)
+    with kernel_scope():
+        result = contract_map(plan, arrays)
     indices = tables.full_indices(np.array(result.assignment, dtype=np.intp))[0]
     stats = {
         "optimiser": plan.optimiser,
