@@ -28,7 +28,9 @@ log Z), built from our tables (:func:`pgm.interop_pyagrum.to_pyagrum_mrf`: pyAgr
 threadpoolctl inside ``pgm``; ``OPENBLAS_NUM_THREADS=1`` and pyAgrum's thread count 1).
 
 Columns: ``answered`` (yes / timeout / refused: beyond the memory budget / error),
-errors, ``solve_s`` (inference after reading), ``read_s``, ``wall_s`` (the child from
+errors, ``solve_s`` (inference after reading), ``solve_user_s`` / ``solve_sys_s`` (its
+CPU seconds in user code and in the kernel, where page faults on fresh memory count),
+``read_s``, ``wall_s`` (the child from
 the moment its imports are done, which it says on its stdout: reading, building, solving,
 comparing, exiting; the limit applies to it), ``startup_s`` (interpreter start and the
 imports, torch's among them: a fixed cost of the machine, seconds when it is loaded),
@@ -110,6 +112,7 @@ def child(model: str, task: str, engine: str, budget: int, method: str = "exact"
     read_s = time.perf_counter() - t0
     row: dict = {"read_s": read_s}
     t1 = time.perf_counter()
+    cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     if engine == "pyagrum":
         if task != "MAR":
             return {**row, "answered": "n/a", "method": "pyagrum"}
@@ -148,6 +151,10 @@ def child(model: str, task: str, engine: str, budget: int, method: str = "exact"
         if "upper_bound_log10" in answer.stats:
             row["upper_bound_log10"] = answer.stats["upper_bound_log10"]
     row["solve_s"] = time.perf_counter() - t1
+    cpu1 = resource.getrusage(resource.RUSAGE_SELF)
+    # the solve's CPU in user code and in the kernel (page faults: fresh memory)
+    row["solve_user_s"] = cpu1.ru_utime - cpu0.ru_utime
+    row["solve_sys_s"] = cpu1.ru_stime - cpu0.ru_stime
     row["answered"] = "yes"
     if task == "MAR":
         h = []
@@ -269,6 +276,8 @@ FIELDS = [
     "gap_log10",
     "upper_bound_log10",
     "solve_s",
+    "solve_user_s",
+    "solve_sys_s",
     "read_s",
     "wall_s",
     "startup_s",

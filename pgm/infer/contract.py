@@ -43,6 +43,7 @@ that holds it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -139,19 +140,19 @@ def _prod(sizes, axes) -> int:
     return out
 
 
-def _as3(t: np.ndarray, axes: tuple[int, ...], g0, g1, g2, sizes) -> np.ndarray:
-    """``t`` (over ``axes``) as a 3-d array over the groups ``(g0, g1, g2)``.
+def _as3(t: np.ndarray, axes: tuple[int, ...], g0, g1, g2, n0, n1, n2) -> np.ndarray:
+    """``t`` (over ``axes``) as a 3-d array over the groups ``(g0, g1, g2)``, of
+    ``n0``, ``n1``, ``n2`` entries.
 
     A pure reshape when ``axes`` already run ``g0 g1 g2``, a strided view (no copy; BLAS
     takes transposed matrices) when they run ``g0 g2 g1``, else a transposed copy.
     """
-    n0, n1, n2 = _prod(sizes, g0), _prod(sizes, g1), _prod(sizes, g2)
-    if axes == g0 + g1 + g2:
+    joined = g0 + g1 + g2
+    if axes == joined:
         return t.reshape(n0, n1, n2)
     if axes == g0 + g2 + g1:
         return t.reshape(n0, n2, n1).transpose(0, 2, 1)
-    order = [axes.index(a) for a in g0 + g1 + g2]
-    return np.transpose(t, order).reshape(n0, n1, n2)
+    return t.transpose([axes.index(a) for a in joined]).reshape(n0, n1, n2)
 
 
 def _lse_matmul(a3: np.ndarray, b3: np.ndarray) -> np.ndarray:
@@ -221,16 +222,18 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
     reshaped (or viewed transposed) rather than copied; only the smaller one is copied.
     """
     big = x if x.values.size >= y.values.size else y
-    rank = {a: i for i, a in enumerate(big.axes)}
-    batch = tuple(sorted(batch, key=rank.__getitem__))
-    summed = tuple(sorted(summed, key=rank.__getitem__))
-    xr = {a: i for i, a in enumerate(x.axes)}
-    yr = {a: i for i, a in enumerate(y.axes)}
-    left = tuple(sorted(left, key=xr.__getitem__))
-    right = tuple(sorted(right, key=yr.__getitem__))
+    # each group in its operand's memory order (batch and summed: the larger operand's);
+    # filtering the axes keeps that order without sorting (this runs once per step and
+    # is most of a small network's time)
+    batch, summed, left, right = set(batch), set(summed), set(left), set(right)
+    batch = tuple(a for a in big.axes if a in batch)
+    summed = tuple(a for a in big.axes if a in summed)
+    left = tuple(a for a in x.axes if a in left)
+    right = tuple(a for a in y.axes if a in right)
     out_axes = batch + left + right
     shape = [sizes[a] for a in out_axes]
-    terms = np.log(max(1, _prod(sizes, summed)))
+    nb, nl, ns, nr = (_prod(sizes, g) for g in (batch, left, summed, right))
+    terms = math.log(max(1, ns))
     if (
         x.linear
         and y.linear
@@ -238,8 +241,8 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
         and x.hi + y.hi + terms <= -_SAFE_PRODUCT
     ):
         c = np.matmul(
-            _as3(x.values, x.axes, batch, left, summed, sizes),
-            _as3(y.values, y.axes, batch, summed, right, sizes),
+            _as3(x.values, x.axes, batch, left, summed, nb, nl, ns),
+            _as3(y.values, y.axes, batch, summed, right, nb, ns, nr),
         )
         counter.linear += 1
         out = _settle(
@@ -250,8 +253,8 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
     for safe in (y, x):  # the anchor; the other operand is rescaled
         if _anchors(safe, terms):
             counter.rescaled += 1
-            a3 = _as3(x.values, x.axes, batch, left, summed, sizes)
-            b3 = _as3(y.values, y.axes, batch, summed, right, sizes)
+            a3 = _as3(x.values, x.axes, batch, left, summed, nb, nl, ns)
+            b3 = _as3(y.values, y.axes, batch, summed, right, nb, ns, nr)
             c = _rescaled_matmul(a3, b3, x.linear, y.linear, rescale_left=safe is y)
             c += x.scale if x.linear else 0.0
             c += y.scale if y.linear else 0.0
@@ -260,8 +263,8 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
             return out
     counter.log += 1
     c = _lse_matmul(
-        np.ascontiguousarray(_as3(x.as_log(), x.axes, batch, left, summed, sizes)),
-        np.ascontiguousarray(_as3(y.as_log(), y.axes, batch, summed, right, sizes)),
+        np.ascontiguousarray(_as3(x.as_log(), x.axes, batch, left, summed, nb, nl, ns)),
+        np.ascontiguousarray(_as3(y.as_log(), y.axes, batch, summed, right, nb, ns, nr)),
     )
     return _from_log(c.reshape(shape), out_axes)
 
@@ -388,6 +391,21 @@ def contract_marginals(plan: ContractionPlan, tables: Sequence[np.ndarray]) -> C
         # lay the environment over the leaf's axes (constant along its private ones)
         shape = [sizes[a] if a in o.axes else 1 for a in axes]
         order = [o.axes.index(a) for a in axes if a in o.axes]
+        terms = math.log(max(1, leaf.values.size))
+        if (
+            leaf.linear
+            and o.linear
+            and leaf.lo + o.lo >= _SAFE_PRODUCT
+            and leaf.hi + o.hi + terms <= -_SAFE_PRODUCT
+        ):  # as in a linear step, no product term underflows: sum in linear form
+            o_full = o.values.transpose(order).reshape(shape) if o.values.ndim else o.values
+            joint = leaf.values * o_full
+            with np.errstate(divide="ignore"):
+                for v in variables:
+                    drop = tuple(k for k, a in enumerate(axes) if a != v)
+                    m = joint.sum(axis=drop) if drop else joint
+                    out[v] = np.log(m / m.sum())
+            continue
         o_log = o.as_log()
         o_full = np.transpose(o_log, order).reshape(shape) if o_log.ndim else o_log
         joint = leaf.as_log() + o_full

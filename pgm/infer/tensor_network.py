@@ -2,8 +2,10 @@
 
 Glue between :class:`~pgm.tables.LogTables` and the contraction kernels: the tables
 with an empty scope (fully observed) are constants of log Z; the others are the
-network's leaves. The contraction tree (:func:`~pgm.infer.contraction_plan.plan_contraction`)
-depends on the scopes only, so it is cached on the graph per evidence pattern; the
+network's leaves, after every table that another one's scope covers has been
+multiplied into it (:mod:`pgm.infer.absorb`: fewer, equally large steps). The
+contraction tree (:func:`~pgm.infer.contraction_plan.plan_contraction`) depends on the
+scopes only, so it is cached on the graph per evidence pattern; the
 memory it needs is checked against the budget before anything is allocated.
 
 | function                | answers                               | kernel                 |
@@ -29,6 +31,7 @@ import numpy as np
 
 from pgm.errors import MemoryBudgetError
 from pgm.graph import FactorGraph
+from pgm.infer.absorb import absorb, absorption
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
 from pgm.infer.contraction_plan import ContractionPlan, plan_contraction
@@ -57,10 +60,11 @@ class ContractedMarginals:
     stats: dict[str, Any]
 
 
-def _network(tables: LogTables):
-    """The leaves (tables with a scope), their arrays, and the constant of log Z: the
-    fully observed tables, plus log(size) for each free variable in no table (it
-    multiplies Z by its number of values)."""
+def _network(tables: LogTables, with_arrays: bool = True):
+    """The leaves (tables with a scope, each covered table absorbed into one that covers
+    it: :mod:`pgm.infer.absorb`), their arrays (``None`` without ``with_arrays``), and the
+    constant of log Z: the fully observed tables, plus log(size) for each free variable
+    in no table (it multiplies Z by its number of values)."""
     leaves, arrays = [], []
     constant = 0.0
     for axes, t in zip(tables.axes, tables.tables):
@@ -74,6 +78,10 @@ def _network(tables: LogTables):
     for v, size in enumerate(tables.sizes):
         if v not in held and v not in observed:
             constant += float(np.log(size))
+    if not with_arrays:
+        kept, _ = absorption(tables.sizes, leaves)
+        return [tuple(leaves[i]) for i in kept], None, constant
+    leaves, arrays = absorb(tables.sizes, leaves, arrays)
     return leaves, arrays, constant
 
 
@@ -82,7 +90,7 @@ def plan_of_tables(
 ) -> ContractionPlan:
     """The contraction tree of ``tables`` (cached on ``graph`` per observed set and
     ``search_budget``: see :func:`~pgm.infer.contraction_plan.plan_contraction`)."""
-    leaves, _, _ = _network(tables)
+    leaves, _, _ = _network(tables, with_arrays=False)
 
     def compute() -> ContractionPlan:
         return plan_contraction(tables.sizes, leaves, search_budget=search_budget)
