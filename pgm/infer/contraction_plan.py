@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -246,16 +247,26 @@ class _SeededChooser:
         return chosen
 
 
+class _OutOfTime(Exception):
+    """A search passed the planner's wall-clock stop (its tree is discarded)."""
+
+
 class _CountedCost:
     """opt_einsum's "memory-removed" candidate cost (size of the result minus the sizes
     of the inputs), counting its calls: a greedy run's time is about proportional to the
-    candidates it weighs, so the count prices the randomised runs that follow it."""
+    candidates it weighs, so the count prices the randomised runs that follow it. With a
+    ``deadline`` (a ``time.perf_counter`` value) it reads the clock every 1,024 calls and
+    raises :class:`_OutOfTime` past it, which stops the search mid-run."""
 
-    def __init__(self) -> None:
+    def __init__(self, deadline: float | None = None) -> None:
         self.calls = 0
+        self.deadline = deadline
 
     def __call__(self, size12, size1, size2, k12, k1, k2):
         self.calls += 1
+        if self.deadline is not None and not self.calls & 1023:
+            if time.perf_counter() > self.deadline:
+                raise _OutOfTime
         return size12 - size1 - size2
 
 
@@ -288,6 +299,7 @@ def plan_contraction(
     trials: int = _RANDOM_GREEDY_TRIES,
     seed: int = 0,
     search_budget: float | None = None,
+    search_seconds: float | None = None,
 ) -> ContractionPlan:
     """The cheapest contraction tree found (module doc): min-fill, then opt_einsum's
     greedy, then up to ``trials`` randomised greedy runs (seeded), each search made only
@@ -306,7 +318,18 @@ def plan_contraction(
     ``search_budget`` (seconds, priced the same way) caps the planning budget whatever
     the trees' estimates: a network whose trees are all expensive is then planned in
     bounded time (``uai_task``'s ``method="auto"`` uses it to decide quickly).
+
+    ``search_seconds`` is a wall-clock stop for the searches after the min-fill trees,
+    counted from the call: a search still running at the stop is abandoned (greedy reads
+    the clock every 1,024 candidate pairs) and none starts after it. The searches run in
+    a fixed order from a fixed seed, so the clock only ever drops a *suffix* of them:
+    the tree is the best of the first k searches, and only k (in ``searches``, which
+    then ends with ``"clock-stop"``) depends on the machine and its load. The min-fill
+    trees always run (they are the fallback), so planning can exceed the stop by their
+    time.
     """
+    started = time.perf_counter()
+    deadline = None if search_seconds is None else started + search_seconds
     leaves = [tuple(leaf) for leaf in leaves]
     if len(leaves) <= 1:
         return plan_from_ssa(sizes, leaves, [], "trivial")
@@ -332,17 +355,36 @@ def plan_contraction(
     degree = Counter(a for leaf in leaves for a in leaf)
     if not affordable(_SECONDS_PER_TRIAL_PAIR * sum(d * d for d in degree.values())):
         return replace(best, searches=first)
-    counted = _CountedCost()
-    plan = plan_from_ssa(sizes, leaves, _greedy_pairs(sizes, leaves, cost=counted), "greedy")
+
+    def late() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
+    if late():
+        return replace(best, searches=(*first, "clock-stop"))
+    counted = _CountedCost(deadline)
+    try:
+        pairs = _greedy_pairs(sizes, leaves, cost=counted)
+    except _OutOfTime:
+        return replace(best, searches=(*first, "clock-stop"))
+    plan = plan_from_ssa(sizes, leaves, pairs, "greedy")
     best = min((best, plan), key=key)
     trial_s = _SECONDS_PER_CANDIDATE * max(1, counted.calls)
     rng = np.random.default_rng(seed)
     done = 0
+    stopped = False
     while done < trials and affordable((done + 1) * trial_s):
-        done += 1
+        if late():
+            stopped = True
+            break
         chooser = _SeededChooser(rng, temperature=float(rng.choice([0.01, 0.03, 0.1, 0.3])))
-        plan = plan_from_ssa(sizes, leaves, _greedy_pairs(sizes, leaves, chooser), "random-greedy")
+        try:
+            pairs = _greedy_pairs(sizes, leaves, chooser, _CountedCost(deadline))
+        except _OutOfTime:
+            stopped = True
+            break
+        done += 1
+        plan = plan_from_ssa(sizes, leaves, pairs, "random-greedy")
         if key(plan) < key(best):
             best = plan
     searched = (*first, "greedy") + ((f"random-greedy×{done}",) if done else ())
-    return replace(best, searches=searched)
+    return replace(best, searches=searched + (("clock-stop",) if stopped else ()))

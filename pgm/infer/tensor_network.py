@@ -86,19 +86,30 @@ def _network(tables: LogTables, with_arrays: bool = True):
 
 
 def plan_of_tables(
-    graph: FactorGraph | None, tables: LogTables, search_budget: float | None = None
+    graph: FactorGraph | None,
+    tables: LogTables,
+    search_budget: float | None = None,
+    search_seconds: float | None = None,
 ) -> ContractionPlan:
-    """The contraction tree of ``tables`` (cached on ``graph`` per observed set and
-    ``search_budget``: see :func:`~pgm.infer.contraction_plan.plan_contraction`)."""
+    """The contraction tree of ``tables`` (cached on ``graph`` per observed set,
+    ``search_budget`` and ``search_seconds``: see
+    :func:`~pgm.infer.contraction_plan.plan_contraction`; a tree whose searches the
+    wall clock cut short is cached as found)."""
     leaves, _, _ = _network(tables, with_arrays=False)
 
     def compute() -> ContractionPlan:
-        return plan_contraction(tables.sizes, leaves, search_budget=search_budget)
+        return plan_contraction(
+            tables.sizes, leaves, search_budget=search_budget, search_seconds=search_seconds
+        )
 
     if graph is None:
         return compute()
-    key = ("contraction plan", tables.observed_set)
-    return graph.memo(key if search_budget is None else (*key, search_budget), compute)
+    key: tuple = ("contraction plan", tables.observed_set)
+    if search_budget is not None:
+        key = (*key, search_budget)
+    if search_seconds is not None:
+        key = (*key, "wall", search_seconds)
+    return graph.memo(key, compute)
 
 
 def contraction_bytes(plan: ContractionPlan, marginals: bool) -> int:

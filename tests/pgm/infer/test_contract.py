@@ -20,7 +20,13 @@ from pgm import (
 )
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
-from pgm.infer.contraction_plan import _min_fill_pairs, plan_contraction, plan_from_ssa
+from pgm.infer.contraction_plan import (
+    _CountedCost,
+    _min_fill_pairs,
+    _OutOfTime,
+    plan_contraction,
+    plan_from_ssa,
+)
 from pgm.infer.uai_task import solve
 from pgm.tables import logsumexp
 
@@ -195,3 +201,21 @@ def test_the_planning_budget_follows_the_problem():
     # a tree beyond max_entries makes every search run, looking for one that fits
     tight = plan_contraction([2] * 36, _grid_scopes(6), max_entries=1, trials=4)
     assert tight.searches == ("min-fill", "greedy", "random-greedy×4")
+
+
+def test_the_wall_clock_stop_only_drops_later_searches():
+    sizes, scopes = [4] * 100, _grid_scopes(10)
+    free = plan_contraction(sizes, scopes, seed=1)
+    # a stop far away changes nothing: the same searches, the same tree
+    late = plan_contraction(sizes, scopes, seed=1, search_seconds=1e9)
+    assert late.searches == free.searches and late.steps == free.steps
+    # a stop already passed: the min-fill tree, and the answer says the clock stopped it
+    now = plan_contraction(sizes, scopes, seed=1, search_seconds=0.0)
+    assert now.searches == ("min-fill", "clock-stop")
+    assert now.steps == plan_from_ssa(sizes, scopes, _min_fill_pairs(sizes, scopes), "").steps
+    # a search running past the stop is abandoned from inside opt_einsum's greedy
+    cost = _CountedCost(deadline=0.0)
+    with pytest.raises(_OutOfTime):
+        for _ in range(1024):
+            cost(4, 2, 2, 0, 0, 0)
+    assert cost.calls == 1024
