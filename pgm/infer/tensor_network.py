@@ -95,9 +95,8 @@ def plan_of_tables(
     ``search_budget`` and ``search_seconds``: see
     :func:`~pgm.infer.contraction_plan.plan_contraction`; a tree whose searches the
     wall clock cut short is cached as found)."""
-    leaves, _, _ = _network(tables, with_arrays=False)
-
     def compute() -> ContractionPlan:
+        leaves, _, _ = _network(tables, with_arrays=False)
         return plan_contraction(
             tables.sizes, leaves, search_budget=search_budget, search_seconds=search_seconds
         )
