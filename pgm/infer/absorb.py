@@ -62,11 +62,15 @@ def _laid_over(t: np.ndarray, axes: Sequence[int], target: Sequence[int]) -> np.
 
 
 def absorb(
-    sizes: Sequence[int], leaves: Sequence[Sequence[int]], arrays: Sequence[np.ndarray]
+    sizes: Sequence[int],
+    leaves: Sequence[Sequence[int]],
+    arrays: Sequence[np.ndarray],
+    decision: tuple[list[int], list[int]] | None = None,
 ) -> tuple[list[tuple[int, ...]], list[np.ndarray]]:
     """The kept tables' scopes and log-tables, each the sum of its own and of every
-    table absorbed into it (:func:`absorption`); the input arrays are not modified."""
-    kept, host = absorption(sizes, leaves)
+    table absorbed into it (``decision``: :func:`absorption`'s, computed when not
+    given); the input arrays are not modified."""
+    kept, host = absorption(sizes, leaves) if decision is None else decision
     if len(kept) == len(leaves):
         return [tuple(leaf) for leaf in leaves], list(arrays)
     n = len(leaves)

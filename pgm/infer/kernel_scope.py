@@ -27,7 +27,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["kernel_scope"]
+__all__ = ["BLAS_THREADING_MIN", "kernel_scope"]
 
 
 def _hugepage_switch():
@@ -39,15 +39,27 @@ def _hugepage_switch():
     return getattr(multiarray, "_set_madvise_hugepage", None)
 
 
+#: OpenBLAS runs a matrix product on one thread whatever its setting when m·n·k is below
+#: 65,536 × 4 (its ``SMP_THRESHOLD_MIN`` × ``GEMM_MULTITHREAD_THRESHOLD``); a contraction
+#: whose every step has fewer multiply-adds per batch entry skips the thread limit
+BLAS_THREADING_MIN = 1 << 18
+
+
 @contextmanager
-def kernel_scope() -> Iterator[None]:
-    """Single-threaded BLAS and no huge pages for new arrays, inside the ``with`` only."""
+def kernel_scope(limit_blas: bool = True) -> Iterator[None]:
+    """Single-threaded BLAS (unless not ``limit_blas``) and no huge pages for new arrays,
+    inside the ``with`` only. Limiting BLAS costs 0.5–3 ms a call (threadpoolctl reads
+    every loaded library; the first call in a process is the slowest): pass
+    ``limit_blas=False`` where no product reaches :data:`BLAS_THREADING_MIN`."""
     from threadpoolctl import threadpool_limits
 
     switch = _hugepage_switch()
     previous = switch(False) if switch is not None else None
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
+        if limit_blas:
+            with threadpool_limits(limits=1, user_api="blas"):
+                yield
+        else:
             yield
     finally:
         if switch is not None:

@@ -35,7 +35,7 @@ from pgm.infer.absorb import absorb, absorption
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
 from pgm.infer.contraction_plan import ContractionPlan, plan_contraction
-from pgm.infer.kernel_scope import kernel_scope
+from pgm.infer.kernel_scope import BLAS_THREADING_MIN, kernel_scope
 from pgm.tables import LogTables
 
 __all__ = [
@@ -60,7 +60,7 @@ class ContractedMarginals:
     stats: dict[str, Any]
 
 
-def _network(tables: LogTables, with_arrays: bool = True):
+def _network(tables: LogTables, graph: FactorGraph | None, with_arrays: bool = True):
     """The leaves (tables with a scope, each covered table absorbed into one that covers
     it: :mod:`pgm.infer.absorb`), their arrays (``None`` without ``with_arrays``), and the
     constant of log Z: the fully observed tables, plus log(size) for each free variable
@@ -78,10 +78,16 @@ def _network(tables: LogTables, with_arrays: bool = True):
     for v, size in enumerate(tables.sizes):
         if v not in held and v not in observed:
             constant += float(np.log(size))
+
+    def decide() -> tuple[list[int], list[int]]:
+        return absorption(tables.sizes, leaves)
+
+    # from the scopes alone: cached with the tree, per evidence pattern
+    key = ("absorbed tables", tables.observed_set)
+    decision = decide() if graph is None else graph.memo(key, decide)
     if not with_arrays:
-        kept, _ = absorption(tables.sizes, leaves)
-        return [tuple(leaves[i]) for i in kept], None, constant
-    leaves, arrays = absorb(tables.sizes, leaves, arrays)
+        return [tuple(leaves[i]) for i in decision[0]], None, constant
+    leaves, arrays = absorb(tables.sizes, leaves, arrays, decision)
     return leaves, arrays, constant
 
 
@@ -95,8 +101,9 @@ def plan_of_tables(
     ``search_budget`` and ``search_seconds``: see
     :func:`~pgm.infer.contraction_plan.plan_contraction`; a tree whose searches the
     wall clock cut short is cached as found)."""
+
     def compute() -> ContractionPlan:
-        leaves, _, _ = _network(tables, with_arrays=False)
+        leaves, _, _ = _network(tables, graph, with_arrays=False)
         return plan_contraction(
             tables.sizes, leaves, search_budget=search_budget, search_seconds=search_seconds
         )
@@ -121,6 +128,11 @@ def contraction_bytes(plan: ContractionPlan, marginals: bool) -> int:
     temporaries = 3 * plan.largest
     held = plan.total_entries * (2 if marginals else 1)
     return BYTES_PER_ENTRY * (held + temporaries)
+
+
+def _threaded(plan: ContractionPlan) -> bool:
+    """Whether some step of ``plan`` is large enough for BLAS to run it on threads."""
+    return any(step.union >= BLAS_THREADING_MIN for step in plan.steps)
 
 
 def _check(who: str, plan: ContractionPlan, budget: int, marginals: bool) -> int:
@@ -150,8 +162,8 @@ def contract_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("marginals", plan, memory_budget, True)
     t1 = time.perf_counter()
-    leaves, arrays, constant = _network(tables)
-    with kernel_scope():
+    leaves, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
         result = contract_marginals(plan, arrays)
     observed = tables.observed_set
     probs: list[np.ndarray | None] = []
@@ -178,8 +190,8 @@ def log_z_of_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("log_partition", plan, memory_budget, False)
     t1 = time.perf_counter()
-    _, arrays, constant = _network(tables)
-    with kernel_scope():
+    _, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
         result = contract_log_z(plan, arrays)
     return result.log_z + constant, _stats(plan, need, t0, t1, result)
 
@@ -196,8 +208,8 @@ def map_of_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("map", plan, memory_budget, False)
     t1 = time.perf_counter()
-    _, arrays, constant = _network(tables)
-    with kernel_scope():
+    _, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
         result = contract_map(plan, arrays)
     indices = tables.full_indices(np.array(result.assignment, dtype=np.intp))[0]
     stats = {

@@ -33,3 +33,12 @@ def test_kernel_scope_sets_and_restores_both_settings(before):
         assert switch(before) is before
     finally:
         switch(original)
+
+
+def test_kernel_scope_without_the_blas_limit_leaves_the_threads_alone():
+    threads = _blas_threads()
+    switch = _hugepage_switch()
+    with kernel_scope(limit_blas=False):
+        assert _blas_threads() == threads
+        original = switch(False)
+        assert original is False  # huge pages are still off inside
