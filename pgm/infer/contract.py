@@ -155,6 +155,29 @@ def _as3(t: np.ndarray, axes: tuple[int, ...], g0, g1, g2, n0, n1, n2) -> np.nda
     return t.transpose([axes.index(a) for a in joined]).reshape(n0, n1, n2)
 
 
+# a batch at least this long of tiny matrix-vector products (i·j·k ≤ 16, i or k = 1) runs in
+# einsum's own loops: numpy's matmul pays a BLAS call per batch entry, which for the
+# 10^6-entry batches of 1×2 · 2×4 and 2×4 · 4×1 products of CSP_13 and DBN_12 (development
+# problems) took about twice einsum's time; from 1×4 · 4×4 up the two were equal, and
+# for larger matrices (1×256 · 256×64) BLAS was faster
+_EINSUM_BATCH = 64
+_EINSUM_MATRIX = 16
+
+
+def _bmm(a3: np.ndarray, b3: np.ndarray) -> np.ndarray:
+    """The batched product ``a3[n] @ b3[n]`` (shapes ``(n, i, j)`` and ``(n, j, k)``),
+    by the kernel that suits the shape: a broadcast product when nothing is summed
+    (j = 1: exactly the same values), einsum for long batches of tiny matrix-vector
+    products, BLAS otherwise."""
+    n, i, j = a3.shape
+    k = b3.shape[2]
+    if j == 1:
+        return a3 * b3
+    if n >= _EINSUM_BATCH and (i == 1 or k == 1) and i * j * k <= _EINSUM_MATRIX:
+        return np.einsum("nij,njk->nik", a3, b3)
+    return np.matmul(a3, b3)
+
+
 def _lse_matmul(a3: np.ndarray, b3: np.ndarray) -> np.ndarray:
     """``log Σ_j exp(a3[n, i, j] + b3[n, j, k])`` by a rescaled BLAS product (module doc)."""
     if a3.shape[2] == 1:
@@ -163,7 +186,7 @@ def _lse_matmul(a3: np.ndarray, b3: np.ndarray) -> np.ndarray:
     am[~np.isfinite(am)] = 0.0
     bm = np.max(b3, axis=1, keepdims=True)
     bm[~np.isfinite(bm)] = 0.0
-    c = np.matmul(np.exp(a3 - am), np.exp(b3 - bm))
+    c = _bmm(np.exp(a3 - am), np.exp(b3 - bm))
     with np.errstate(divide="ignore"):
         np.log(c, out=c)
     c += am
@@ -208,7 +231,7 @@ def _rescaled_matmul(a3, b3, a_linear: bool, b_linear: bool, rescale_left: bool)
             log_m = np.max(r, axis=axis, keepdims=True)
             log_m[~np.isfinite(log_m)] = 0.0
             e = np.exp(r - log_m)
-        c = np.matmul(e, b3) if rescale_left else np.matmul(a3, e)
+        c = _bmm(e, b3) if rescale_left else _bmm(a3, e)
         np.log(c, out=c)
     c += log_m
     return c
@@ -240,7 +263,7 @@ def _pair(x: _T, y: _T, batch, left, summed, right, sizes, counter: _Counter) ->
         and x.lo + y.lo >= _SAFE_PRODUCT
         and x.hi + y.hi + terms <= -_SAFE_PRODUCT
     ):
-        c = np.matmul(
+        c = _bmm(
             _as3(x.values, x.axes, batch, left, summed, nb, nl, ns),
             _as3(y.values, y.axes, batch, summed, right, nb, ns, nr),
         )

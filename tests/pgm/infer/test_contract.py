@@ -219,3 +219,18 @@ def test_the_wall_clock_stop_only_drops_later_searches():
         for _ in range(1024):
             cost(4, 2, 2, 0, 0, 0)
     assert cost.calls == 1024
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [(200, 1, 2, 4), (200, 2, 4, 1), (200, 3, 1, 5), (3, 1, 2, 4), (50, 4, 8, 6), (100, 1, 64, 64)],
+)
+def test_every_batched_product_kernel_equals_matmul(shape):
+    from pgm.infer.contract import _bmm
+
+    n, i, j, k = shape
+    rng = np.random.default_rng(sum(shape))
+    a = rng.random((n, i, j))
+    b = np.ascontiguousarray(rng.random((n, k, j))).transpose(0, 2, 1)  # a strided operand
+    np.testing.assert_allclose(_bmm(a, b), np.matmul(a, b), rtol=1e-14, atol=0)
+    assert _bmm(a, b).shape == (n, i, k)
