@@ -2,8 +2,10 @@
 
 Glue between :class:`~pgm.tables.LogTables` and the contraction kernels: the tables
 with an empty scope (fully observed) are constants of log Z; the others are the
-network's leaves. The contraction tree (:func:`~pgm.infer.contraction_plan.plan_contraction`)
-depends on the scopes only, so it is cached on the graph per evidence pattern; the
+network's leaves, after every table that another one's scope covers has been
+multiplied into it (:mod:`pgm.infer.absorb`: fewer, equally large steps). The
+contraction tree (:func:`~pgm.infer.contraction_plan.plan_contraction`) depends on the
+scopes only, so it is cached on the graph per evidence pattern; the
 memory it needs is checked against the budget before anything is allocated.
 
 | function                | answers                               | kernel                 |
@@ -12,9 +14,11 @@ memory it needs is checked against the budget before anything is allocated.
 | :func:`log_z_of_tables` | log Z                                 | its forward pass alone |
 | :func:`map_of_tables`   | the MAP value and one assignment      | ``contract_map``       |
 
-BLAS runs single-threaded inside these calls (``threadpoolctl``): on a shared machine a
-multi-threaded BLAS on small matrices was up to 80× slower in our measurements, and one
-thread makes the sums' rounding the same on every machine.
+The kernels run inside :func:`~pgm.infer.kernel_scope.kernel_scope`: BLAS
+single-threaded (on a shared machine a multi-threaded BLAS on small matrices was up to
+80× slower in our measurements, and one thread makes the sums' rounding the same on
+every machine) and new arrays on ordinary pages, not transparent huge pages (whose
+faults cost up to 10× the contraction's own work on the development machine).
 """
 
 from __future__ import annotations
@@ -27,9 +31,11 @@ import numpy as np
 
 from pgm.errors import MemoryBudgetError
 from pgm.graph import FactorGraph
+from pgm.infer.absorb import absorb, absorption
 from pgm.infer.contract import contract_log_z, contract_marginals
 from pgm.infer.contract_map import contract_map
 from pgm.infer.contraction_plan import ContractionPlan, plan_contraction
+from pgm.infer.kernel_scope import BLAS_THREADING_MIN, kernel_scope
 from pgm.tables import LogTables
 
 __all__ = [
@@ -54,10 +60,11 @@ class ContractedMarginals:
     stats: dict[str, Any]
 
 
-def _network(tables: LogTables):
-    """The leaves (tables with a scope), their arrays, and the constant of log Z: the
-    fully observed tables, plus log(size) for each free variable in no table (it
-    multiplies Z by its number of values)."""
+def _network(tables: LogTables, graph: FactorGraph | None, with_arrays: bool = True):
+    """The leaves (tables with a scope, each covered table absorbed into one that covers
+    it: :mod:`pgm.infer.absorb`), their arrays (``None`` without ``with_arrays``), and the
+    constant of log Z: the fully observed tables, plus log(size) for each free variable
+    in no table (it multiplies Z by its number of values)."""
     leaves, arrays = [], []
     constant = 0.0
     for axes, t in zip(tables.axes, tables.tables):
@@ -71,23 +78,44 @@ def _network(tables: LogTables):
     for v, size in enumerate(tables.sizes):
         if v not in held and v not in observed:
             constant += float(np.log(size))
+
+    def decide() -> tuple[list[int], list[int]]:
+        return absorption(tables.sizes, leaves)
+
+    # from the scopes alone: cached with the tree, per evidence pattern
+    key = ("absorbed tables", tables.observed_set)
+    decision = decide() if graph is None else graph.memo(key, decide)
+    if not with_arrays:
+        return [tuple(leaves[i]) for i in decision[0]], None, constant
+    leaves, arrays = absorb(tables.sizes, leaves, arrays, decision)
     return leaves, arrays, constant
 
 
 def plan_of_tables(
-    graph: FactorGraph | None, tables: LogTables, search_budget: float | None = None
+    graph: FactorGraph | None,
+    tables: LogTables,
+    search_budget: float | None = None,
+    search_seconds: float | None = None,
 ) -> ContractionPlan:
-    """The contraction tree of ``tables`` (cached on ``graph`` per observed set and
-    ``search_budget``: see :func:`~pgm.infer.contraction_plan.plan_contraction`)."""
-    leaves, _, _ = _network(tables)
+    """The contraction tree of ``tables`` (cached on ``graph`` per observed set,
+    ``search_budget`` and ``search_seconds``: see
+    :func:`~pgm.infer.contraction_plan.plan_contraction`; a tree whose searches the
+    wall clock cut short is cached as found)."""
 
     def compute() -> ContractionPlan:
-        return plan_contraction(tables.sizes, leaves, search_budget=search_budget)
+        leaves, _, _ = _network(tables, graph, with_arrays=False)
+        return plan_contraction(
+            tables.sizes, leaves, search_budget=search_budget, search_seconds=search_seconds
+        )
 
     if graph is None:
         return compute()
-    key = ("contraction plan", tables.observed_set)
-    return graph.memo(key if search_budget is None else (*key, search_budget), compute)
+    key: tuple = ("contraction plan", tables.observed_set)
+    if search_budget is not None:
+        key = (*key, search_budget)
+    if search_seconds is not None:
+        key = (*key, "wall", search_seconds)
+    return graph.memo(key, compute)
 
 
 def contraction_bytes(plan: ContractionPlan, marginals: bool) -> int:
@@ -100,6 +128,11 @@ def contraction_bytes(plan: ContractionPlan, marginals: bool) -> int:
     temporaries = 3 * plan.largest
     held = plan.total_entries * (2 if marginals else 1)
     return BYTES_PER_ENTRY * (held + temporaries)
+
+
+def _threaded(plan: ContractionPlan) -> bool:
+    """Whether some step of ``plan`` is large enough for BLAS to run it on threads."""
+    return any(step.union >= BLAS_THREADING_MIN for step in plan.steps)
 
 
 def _check(who: str, plan: ContractionPlan, budget: int, marginals: bool) -> int:
@@ -118,12 +151,6 @@ def _check(who: str, plan: ContractionPlan, budget: int, marginals: bool) -> int
     return need
 
 
-def _single_thread():
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def contract_tables(
     graph: FactorGraph | None,
     tables: LogTables,
@@ -135,8 +162,8 @@ def contract_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("marginals", plan, memory_budget, True)
     t1 = time.perf_counter()
-    leaves, arrays, constant = _network(tables)
-    with _single_thread():
+    leaves, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
         result = contract_marginals(plan, arrays)
     observed = tables.observed_set
     probs: list[np.ndarray | None] = []
@@ -163,8 +190,8 @@ def log_z_of_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("log_partition", plan, memory_budget, False)
     t1 = time.perf_counter()
-    _, arrays, constant = _network(tables)
-    with _single_thread():
+    _, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
         result = contract_log_z(plan, arrays)
     return result.log_z + constant, _stats(plan, need, t0, t1, result)
 
@@ -181,8 +208,9 @@ def map_of_tables(
     plan = plan_of_tables(graph, tables) if plan is None else plan
     need = _check("map", plan, memory_budget, False)
     t1 = time.perf_counter()
-    _, arrays, constant = _network(tables)
-    result = contract_map(plan, arrays)
+    _, arrays, constant = _network(tables, graph)
+    with kernel_scope(_threaded(plan)):
+        result = contract_map(plan, arrays)
     indices = tables.full_indices(np.array(result.assignment, dtype=np.intp))[0]
     stats = {
         "optimiser": plan.optimiser,
