@@ -2,8 +2,10 @@
 decided *before* anything is contracted, from the contraction tree's estimated cost.
 
 The tree comes from :func:`~pgm.infer.contraction_plan.plan_contraction` with its
-searches capped at :data:`SEARCH_SECONDS` of estimated search time (so deciding takes
-bounded time even where every tree is expensive). Exact inference is chosen when
+searches capped at :data:`SEARCH_SECONDS` of estimated search time and stopped at as
+many seconds of the clock (so deciding takes bounded time even where every tree is
+expensive or the machine is loaded; only under such load can the clock change the
+choice). Exact inference is chosen when
 
 - its memory bound (:func:`~pgm.infer.tensor_network.contraction_bytes`) fits the
   memory budget, and
@@ -15,9 +17,10 @@ bounded time even where every tree is expensive). Exact inference is chosen when
 
 Every quantity is a price computed from the scopes and the module constants of
 :mod:`~pgm.infer.contraction_plan`, not a clock, so the choice is the same on every
-machine (for the seed of the tree search). How :data:`EXACT_SECONDS` was fixed is in
-``docs/pgm.md`` ("UAI competition problems: method auto"): from the committed
-development subset (``tests/data/uai2014/MAR``), not from the whole set's result.
+machine (for the seed of the tree search) unless the search's clock stop cut it short.
+How :data:`EXACT_SECONDS` was fixed is in ``docs/pgm.md`` ("UAI competition problems:
+method auto"): from the committed development subset (``tests/data/uai2014/MAR``),
+not from the whole set's result.
 """
 
 from __future__ import annotations
@@ -38,7 +41,11 @@ EXACT_SECONDS = 6.0
 5× for marginals on the development subset (CSP_13: price 3 × 1.86 s, 9.1 s measured
 with little load); 6 leaves room for the 20 s limit, reading and a loaded machine."""
 SEARCH_SECONDS = 1.0
-"""Most estimated seconds of tree search ``auto`` spends before deciding."""
+"""Most seconds of tree search ``auto`` spends before deciding: both the searches'
+estimated price and a wall-clock stop (the stop only drops the searches still to come
+after the min-fill trees; ``searches`` then ends with ``"clock-stop"``). Quiet, no
+development problem comes near it (``decide`` took 0.00–0.16 s on each of the 19, load
+1.5); under load the price had let the searches run up to 12 s."""
 MAX_PLUS_PRICE = 15
 """How many times dearer a max-plus (MAP) contraction step is than the sum-product step
 the tree's price assumes: numpy has no max-times matrix product, so each step is a
@@ -89,15 +96,25 @@ def decide(
     *,
     exact_seconds: float = EXACT_SECONDS,
     search_seconds: float = SEARCH_SECONDS,
+    search_clock: float | None = None,
 ) -> Decision:
     """Exact or approximate for ``task`` (``"MAR"``, ``"PR"``, ``"MAP"``) on the
-    conditioned ``tables``; the module doc gives the rule."""
+    conditioned ``tables``; the module doc gives the rule. ``search_seconds`` caps the
+    tree search's estimated price, ``search_clock`` its wall-clock seconds (default:
+    ``search_seconds``)."""
     if task not in PASSES:
         raise SpecError(f"auto rule: task must be one of {sorted(PASSES)}, got {task!r}")
-    for name, value in (("exact_seconds", exact_seconds), ("search_seconds", search_seconds)):
+    clock = search_seconds if search_clock is None else search_clock
+    for name, value in (
+        ("exact_seconds", exact_seconds),
+        ("search_seconds", search_seconds),
+        ("search_clock", clock),
+    ):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
             raise SpecError(f"auto rule: {name} must be a positive number, got {value!r}")
-    plan = plan_of_tables(graph, tables, search_budget=float(search_seconds))
+    plan = plan_of_tables(
+        graph, tables, search_budget=float(search_seconds), search_seconds=float(clock)
+    )
     need = contraction_bytes(plan, task == "MAR")
     seconds = PASSES[task] * estimated_seconds(plan)
     fits_memory = need <= memory_budget

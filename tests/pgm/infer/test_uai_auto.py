@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pgm import FactorGraph, SpecError, TabularFactor, Variable
+from pgm.formats.uai import read_uai
 from pgm.infer.auto_rule import EXACT_SECONDS, MAX_PLUS_PRICE, PASSES, decide
 from pgm.infer.contraction_plan import estimated_seconds
 from pgm.infer.ijgp import IJGPConvergenceWarning
@@ -147,3 +149,15 @@ def test_map_past_the_limit_is_the_search_with_a_bound():
 def test_bad_options_are_rejected(options, message):
     with pytest.raises(SpecError, match=message):
         solve(GRID, EVIDENCE, "MAR", **{"method": "auto", **options})
+
+
+def test_the_rules_tree_search_stops_at_its_clock():
+    # linkage_16 (development subset) runs searches after min-fill: a clock of 1e-9 s
+    # drops them (the min-fill trees always run) and says so; the full search does not
+    graph = read_uai(Path(__file__).parents[2] / "data" / "uai2014" / "MAR" / "linkage_16.uai.gz")
+    tables = evaluate(graph, None)
+    searched = decide(graph, tables, "PR", 8_000_000_000).report()["searches"]
+    stopped = decide(graph, tables, "PR", 8_000_000_000, search_clock=1e-9).report()["searches"]
+    assert "clock-stop" not in searched and len(searched) > 2
+    assert stopped[-1] == "clock-stop" and "min-fill" in stopped
+    assert len(stopped) <= len(searched)
