@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from pgm.errors import SpecError
 from pgm.tables import LogTables, expand, logsumexp
 
-__all__ = ["KINDS", "MiniBucketResult", "mini_bucket"]
+__all__ = ["KINDS", "MiniBucketResult", "mini_bucket", "partition_bucket"]
 
 KINDS = ("sum", "max")
 
@@ -64,13 +65,16 @@ class MiniBucketResult:
     largest_table: int
 
 
-def _partition(
-    bucket: list[tuple[tuple[int, ...], np.ndarray]],
+def partition_bucket(
+    bucket: list[tuple[tuple[int, ...], Any]],
     sizes: tuple[int, ...],
     ibound: int | None,
     max_entries: int,
-) -> list[list[tuple[tuple[int, ...], np.ndarray]]]:
-    """First fit of the bucket's tables (largest scope first) into mini-buckets."""
+) -> list[list[tuple[tuple[int, ...], Any]]]:
+    """First fit of a bucket's items ``(axes, payload)`` (largest scope first, ties by
+    axes) into mini-buckets of at most ``ibound + 1`` variables and ``max_entries``
+    states; the payloads ride along (tables here, table or message ids in
+    :mod:`pgm.infer.wmb`)."""
     groups: list[tuple[set[int], list]] = []
     for item in sorted(bucket, key=lambda it: (-len(it[0]), it[0])):
         for scope, members in groups:
@@ -124,7 +128,7 @@ def mini_bucket(
                 upper += math.log(sizes[v])
             kept.append((v, []))
             continue
-        groups = _partition(bucket, sizes, ibound, max_entries)
+        groups = partition_bucket(bucket, sizes, ibound, max_entries)
         splits += len(groups) > 1
         w = 1.0 / len(groups)
         combos = []

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pgm.errors import SpecError
+from pgm.infer.mini_bucket import partition_bucket
 from pgm.tables import LogTables, expand, logsumexp
 
 __all__ = [
@@ -121,22 +122,6 @@ class WMBResult:
         }
 
 
-def _partition(items, sizes, ibound, max_entries):
-    """First fit (largest scope first) of ``(axes, payload)`` into mini-buckets."""
-    groups: list[tuple[set[int], list]] = []
-    for item in sorted(items, key=lambda it: (-len(it[0]), it[0])):
-        for scope, members in groups:
-            union = scope | set(item[0])
-            fits = ibound is None or len(union) <= ibound + 1
-            if fits and math.prod(sizes[a] for a in union) <= max_entries:
-                scope |= set(item[0])
-                members.append(item)
-                break
-        else:
-            groups.append((set(item[0]), [item]))
-    return [members for _, members in groups]
-
-
 class _Buckets:
     """Items ``(axes, payload)`` filed under the first of their variables in ``order``:
     the bucket that a scan of the live items at each variable would give them to, in
@@ -180,7 +165,7 @@ def _build(tables: LogTables, order, ibound, max_entries):
             buckets.append(())
             continue
         ids = []
-        for members in _partition(bucket, sizes, ibound, max_entries):
+        for members in partition_bucket(bucket, sizes, ibound, max_entries):
             axes = tuple(sorted(set().union(*(a for a, _ in members))))
             theta = np.zeros([sizes[a] for a in axes])
             children = []
@@ -211,7 +196,7 @@ def total_entries(tables: LogTables, order, max_entries: int, ibound: int | None
     total = 0
     for v in order:
         bucket = placed.take(v)
-        for members in _partition(bucket, sizes, ibound, max_entries) if bucket else ():
+        for members in partition_bucket(bucket, sizes, ibound, max_entries) if bucket else ():
             axes = set().union(*(a for a, _ in members))
             total += math.prod(sizes[a] for a in axes)
             sep = tuple(sorted(axes - {v}))
