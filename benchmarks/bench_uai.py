@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import math
 import os
@@ -112,6 +113,10 @@ def child(model: str, task: str, engine: str, budget: int, method: str = "exact"
     reference = read_result(f"{stem}.{task}")
     read_s = time.perf_counter() - t0
     row: dict = {"read_s": read_s}
+    # collect the reading's garbage first, for both engines: otherwise a full collection
+    # (~0.08 s with torch and numba loaded) may fall inside the timed solve or not,
+    # which decides the ratio on problems solved in a few hundredths of a second
+    gc.collect()
     t1 = time.perf_counter()
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     if engine == "pyagrum":
