@@ -53,7 +53,6 @@ from pgm.graph import FactorGraph
 from pgm.infer.anneal import spread
 from pgm.infer.loopy_bp import _one_changes, merge_subsumed
 from pgm.infer.mplp import check_mplp_options, floored, mplp
-from pgm.infer.tempering import check_tempering_options, flatten, tempering
 from pgm.infer.tree_blocks import check_search_options, tree_block_anneal, tree_block_search
 from pgm.tables import LogTables
 
@@ -126,6 +125,10 @@ def map_search(
     time_limit: float | None = None,
 ) -> MapSearchResult:
     """The three stages of the module doc on ``tables``; the best assignment and the bound."""
+    # imported here, not with the module: the compiled annealing brings numba (its import
+    # and cache load), which `import pgm` and exact inference should not pay
+    from pgm.infer.tempering import flatten, tempering
+
     _check(max_iter, sweeps, replicas, block_moves, rounds, patience, seed, time_limit)
     t0 = time.perf_counter()
     # every stage searches the floored tables: a hard zero costs more than any feasible
@@ -229,6 +232,8 @@ def _check(max_iter, sweeps, replicas, block_moves, rounds, patience, seed, time
         raise SpecError(
             f"map_search: block_moves must be a non-negative integer, got {block_moves!r}"
         )
+    from pgm.infer.tempering import check_tempering_options
+
     check_tempering_options(sweeps, replicas, 1.0, 1.0, "map_search")
     check_search_options(rounds, patience, seed, "map_search")
 
